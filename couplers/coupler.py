@@ -38,23 +38,29 @@ def sphere_models(case, dem: DemEngine) -> np.ndarray:
 FACE_NORMALS = {"-x": (0, 1.0), "+x": (0, -1.0), "-y": (1, 1.0), "+y": (1, -1.0), "-z": (2, 1.0), "+z": (2, -1.0)}
 
 
-def mirror_planes(dem) -> list[tuple[float, float, float, float]]:
+def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, float, float, float]]:
     """Fixed plane walls of the DEM (planes and box faces) as (n, d), n . x = d, n towards the spheres.
 
     The porosity near them counts the spheres' mirror images (see kernels_coupling.solid_with_images).
-    Moving walls and STL meshes are not mirrored.
+    Moving walls and STL meshes are not mirrored, nor are walls across a periodic axis of the
+    fluid: there the kernel sums already wrap round to the spheres on the far side, and images
+    would count the solid near the wall twice (measured in the overflow case: porosity clamped at
+    porosity_min within 1.5 m of the DEM's side walls of a y-periodic slice, 0.60 in between).
     """
     rows = []
+    across = [k for k in range(3) if periodic[k]]
     for w in dem.walls:
         if w.velocity_history:
             continue
         if w.type == "plane":
             n = np.asarray(w.normal, dtype=float)
             n /= np.linalg.norm(n)
+            if any(abs(n[k]) > 1e-9 for k in across):
+                continue
             rows.append((*n, float(n @ np.asarray(w.point, dtype=float))))
         elif w.type == "box":
             for face, (k, sign) in FACE_NORMALS.items():
-                if face in w.open:
+                if face in w.open or k in across:
                     continue
                 n = np.zeros(3)
                 n[k] = sign
@@ -114,7 +120,7 @@ class Coupler:
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
         self.solid = wp.zeros(sph.n, dtype=float, device=d)
         self.drag_kernel = kc.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
-        rows = mirror_planes(case.dem)
+        rows = mirror_planes(case.dem, periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
         self._step_in_exchange = 0
