@@ -29,6 +29,9 @@ class Coupling:
         "tsuji", doc="drag law: Tsuji (Ergun for eps <= 0.8, Wen-Yu above), Di Felice, or none")
     porosity_min: float = key(0.2, doc="porosity is kept within [porosity_min, 1]",
                               check=in_range(0.05, 1.0, hi_open=True))
+    porosity_smoothing: Literal["none", "shepard"] = key(
+        "none", doc="shepard: average the fluid particles' porosity once more over the SPH support (a "
+        "porosity varying on scales the fluid particles can follow; needed in coarse beds, see docs/coupling.md)")
     sph_steps_per_exchange: int = key(1, doc="SPH steps between exchanges with the DEM engine", check=positive)
     default_model: Model = key("permeable", doc="model of body groups not listed in [[coupling.groups]]")
     groups: list[CouplingGroup] = key([], doc="coupling model per body group")

@@ -119,6 +119,8 @@ class Coupler:
         self.fpin = wp.zeros(n, dtype=wp.vec3, device=d)  #: pinned particles' force, id order, N
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
         self.solid = wp.zeros(sph.n, dtype=float, device=d)
+        self.smooth = c.porosity_smoothing == "shepard"
+        self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
         self.drag_kernel = kc.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
         rows = mirror_planes(case.dem, periodic)
         self.n_planes = len(rows)
@@ -165,7 +167,13 @@ class Coupler:
         wp.launch(kc.sph_porosity, dim=self.sph.n,
                   inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min,
                           self.planes, self.n_planes],
-                  outputs=[self.solid, s["eps"]], device=self.device)
+                  outputs=[self.solid, self.eps_raw if self.smooth else s["eps"]], device=self.device)
+        if self.smooth:
+            sph = self.sph
+            wp.launch(kc.smooth_porosity, dim=sph.n,
+                      inputs=[s["x"], s["rho"], s["kind"], self.eps_raw, sph.cells.offsets, sph.grid, sph.reach,
+                              sph.kconst],
+                      outputs=[s["eps"]], device=self.device)
 
     def before_forces(self) -> None:
         sph = self.sph

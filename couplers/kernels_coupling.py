@@ -10,6 +10,7 @@ import warp as wp
 
 from sphdem.adapters.warp_sph.cells import Grid, cell_coord, cell_fraction, row_range, separation
 from sphdem.adapters.warp_sph.constants import FLUID, PINNED
+from sphdem.adapters.warp_sph.laws import KernelConstants, kernel_value
 
 from .laws import CouplingKernel, coupling_weight, di_felice_beta, drag_force, porosity_from_solid, tsuji_beta
 
@@ -275,3 +276,33 @@ def total_force(perm: wp.array(dtype=wp.int32), fd: wp.array(dtype=wp.vec3), fp:
     k = wp.tid()
     row = perm[k]
     out[row] = fd[k] + fp[k] + fpin[row]
+
+
+@wp.kernel
+def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                    eps_raw: wp.array(dtype=float), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
+                    k: KernelConstants, eps: wp.array(dtype=float)):
+    """eps_a = sum_b V_b eps_b W_ab / sum_b V_b W_ab over the fluid within the SPH support (Shepard).
+
+    V_b = m / rho*_b with the carried superficial density, so a bed's pores weigh as much as they hold.
+    """
+    i = wp.tid()
+    if kind[i] != FLUID:
+        eps[i] = 1.0
+        return
+    xa = x[i]
+    cc = cell_coord(g, xa)
+    f = cell_fraction(g, xa, cc)
+    num = float(0.0)
+    den = float(0.0)
+    for dz in range(-reach, reach + 1):
+        for dy in range(-reach, reach + 1):
+            for piece in range(2):
+                rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, k.h2)
+                for b in range(rng[0], rng[1]):
+                    if kind[b] == FLUID:
+                        d = separation(g, xa, x[b])
+                        w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho[b]
+                        num += w * eps_raw[b]
+                        den += w
+    eps[i] = num / den

@@ -338,9 +338,10 @@ frame_interval = {g.frame_interval:g}
 probe_interval = {g.probe_interval:g}
 
 [coupling]
-support = {g.coupling_support:g}      # 2 armour-sphere diameters
+support = {g.coupling_support:g}      # choice: the SPH support; 2 dp gave a noisy porosity and spurious jets
 drag = "{g.drag}"
 porosity_min = {g.porosity_min:g}     # rubble ~0.45; sound in the bed runs at c0/sqrt(porosity_min)
+porosity_smoothing = "{g.porosity_smoothing}"   # choice: without it jets form in the mound under the caisson
 sph_steps_per_exchange = {exchange}   # {n_dem:g} DEM step(s) per exchange
 settle_time = {g.fluid_settle_time:g}          # the water first relaxes around the fixed stones (damped), then t = 0
 # the two models differ only here: permeable = porosity, drag, pressure share (seed 4-2);

@@ -108,7 +108,13 @@ class Overflow:
     #: > 0.1 m/s after 1.6 s of settling) where clumps come to rest within 1.5 s (docs/tutorial-overflow.md)
     representation: str = "clump"
     dem_dt: float = 2.0e-4  #: seed
-    coupling_support: float = 1.44  #: 2 armour-sphere diameters, 3.3 mound-stone sphere diameters
+    #: the SPH support (3 dp), 2.4 armour-sphere diameters. Measured on the coarse permeable case:
+    #: with 1.44 m (2 dp) the kernel porosity is too noisy and fluid reaches 29 m/s and the bed
+    #: 4.5e5 J of kinetic energy by t = 0.36 s; with 2.16 m 6.7 m/s and 6.6e3 J (docs/coupling.md)
+    coupling_support: float = 2.16
+    #: measured on the coarse permeable case at t = 0.9 s: fluid 26.6 m/s (jets in the mound under
+    #: the caisson, whose face is not imaged), bed 1.4e5 J without; 9.9 m/s and 2.6e4 J with "shepard"
+    porosity_smoothing: str = "shepard"
     drag: str = "tsuji"  #: the seed's Ergun / Wen-Yu drag
     fluid_settle_time: float = 0.15  #: damped relaxation of the water around the fixed stones before t = 0
     porosity_min: float = 0.4  #: kernel porosity kept above this (rubble ~0.45); sets the bed's sound speed
