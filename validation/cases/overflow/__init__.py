@@ -6,13 +6,16 @@ stones) the overflow moves the mound and the armour downstream; with the imperme
 This case runs both models of the same settled packing, and a dry control (the same stones,
 DEM only, no water) that shows how much the stones move without any fluid, then checks:
 
-- permeable armour: mean downstream displacement at least PERMEABLE_MIN (a fifth of an
-  armour stone's nominal diameter D = 0.90 m) over the run: the whole layer has shifted;
-- impermeable armour: mean downstream displacement at most IMPERMEABLE_MAX = 0.15 D. Measured
-  on the coarse case (1.8 s, Warp DEM): 0.088 m = 0.098 D, no stone moved by a diameter; the
-  bound leaves 50 % for run-to-run and engine differences;
-- armour and mound: the impermeable mean downstream displacement at most half (armour) and at
-  most all (mound) of the permeable one: the permeable model moves them more;
+- permeable mound: mean downstream displacement at least PERMEABLE_MIN (a fifth) of a mound
+  stone's nominal diameter Dm = 0.56 m: the head across the breakwater drives seepage through
+  the mound under the caisson. Measured on the coarse case (1.8 s, Warp DEM, CPU): 0.270 m;
+- mound: the impermeable mean downstream displacement at most half the permeable one
+  (measured 0.025 / 0.270 = 0.09);
+- impermeable armour: mean downstream displacement at most IMPERMEABLE_MAX = 0.15 D
+  (D = 0.90 m). Measured 0.088 m = 0.098 D, no stone moved by a diameter;
+- full runs only (10 s on the GPU; the coarse run ends before the nappe crosses the 12 m crown
+  onto the armour, and there both models move the armour alike, 0.082 and 0.088 m): permeable
+  armour at least D/5 downstream, impermeable armour at most half as far;
 - dry control: the stones' mean displacement stays below DRY_MAX (what moves, the water moved).
 
 quick = the coarse configuration (committed case files in coarse/, 1.8 s, 2 CPU cores);
@@ -78,22 +81,29 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
     (work / "dry_control.json").write_text(json.dumps(dry, indent=2))
     perm, imp = cmp["permeable"]["groups"], cmp["impermeable"]["groups"]
     D = perm["armour"]["diameter"]
+    Dm = perm["mound"]["diameter"]
     res = CaseResult()
     res.metrics += [
-        Metric("permeable armour: (D/5) / mean downstream displacement (<= 1: the layer moved at least D/5)",
-               PERMEABLE_MIN * D / max(perm["armour"]["mean_downstream"], 1e-12), 1.0, 0.0, relative=False,
+        Metric("permeable mound: (Dm/5) / mean downstream displacement (<= 1: the mound moved at least Dm/5)",
+               PERMEABLE_MIN * Dm / max(perm["mound"]["mean_downstream"], 1e-12), 1.0, 0.0, relative=False,
                kind="max", source=SOURCE),
+        Metric("mound: impermeable / permeable mean downstream displacement",
+               max(imp["mound"]["mean_downstream"], 0.0) / max(perm["mound"]["mean_downstream"], 1e-12), 0.5, 0.0,
+               relative=False, kind="max", source=SOURCE),
         Metric("impermeable armour: mean downstream displacement", imp["armour"]["mean_downstream"],
                IMPERMEABLE_MAX * D, 0.0, unit="m", relative=False, kind="max", source=SOURCE),
-        Metric("armour: impermeable / permeable mean downstream displacement",
-               max(imp["armour"]["mean_downstream"], 0.0) / max(perm["armour"]["mean_downstream"], 1e-12), 0.5, 0.0,
-               relative=False, kind="max", source=SOURCE),
-        Metric("mound: impermeable / permeable mean downstream displacement",
-               max(imp["mound"]["mean_downstream"], 0.0) / max(perm["mound"]["mean_downstream"], 1e-12), 1.0, 0.0,
-               relative=False, kind="max", source=SOURCE),
         Metric("dry control (no water): armour mean displacement", dry["armour"]["mean_magnitude"], DRY_MAX * D, 0.0,
                unit="m", relative=False, kind="max", source="the stones rest when no water acts"),
     ]
+    if not quick:  # the coarse 1.8 s run ends before the nappe has crossed the crown onto the armour
+        res.metrics += [
+            Metric("permeable armour: (D/5) / mean downstream displacement (<= 1: the layer moved at least D/5)",
+                   PERMEABLE_MIN * D / max(perm["armour"]["mean_downstream"], 1e-12), 1.0, 0.0, relative=False,
+                   kind="max", source=SOURCE),
+            Metric("armour: impermeable / permeable mean downstream displacement",
+                   max(imp["armour"]["mean_downstream"], 0.0) / max(perm["armour"]["mean_downstream"], 1e-12), 0.5,
+                   0.0, relative=False, kind="max", source=SOURCE),
+        ]
     for model, r in cmp.items():
         for grp, g in r["groups"].items():
             res.notes.append(f"{model} {grp}: {g['stones']} stones, {100 * g['fraction_moved']:.1f} % moved more than "
