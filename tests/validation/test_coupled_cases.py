@@ -1,12 +1,13 @@
-"""The quick coupled validation cases on CPU (settling, packed bed, submerged bed, impermeable
+"""The quick coupled validation cases on CPU (settling, packed bed, free bed, submerged bed, impermeable
 stream, and LIGGGHTS vs Warp DEM), each asserting its physical metrics against the stated
 references and tolerances (validation/cases/coupled_*/__init__.py)."""
 import pytest
 
-from sphdem.validation.cases import (coupled_buoyancy, coupled_engines, coupled_ergun, coupled_impermeable,
-                                     coupled_settling)
+from sphdem.validation.cases import (coupled_buoyancy, coupled_engines, coupled_ergun, coupled_fluidisation,
+                                     coupled_impermeable, coupled_settling)
 
-CASES = [coupled_settling.CASE, coupled_ergun.CASE, coupled_buoyancy.CASE, coupled_impermeable.CASE,
+CASES = [coupled_settling.CASE, coupled_ergun.CASE, coupled_fluidisation.CASE, coupled_buoyancy.CASE,
+         coupled_impermeable.CASE,
          pytest.param(coupled_engines.CASE, marks=pytest.mark.liggghts)]
 
 
