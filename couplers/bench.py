@@ -48,6 +48,33 @@ def bed_case(dp: float, n_spheres: int, engine: str):
     return dataclasses.replace(base, sph=sph, dem=dem, coupling=coupling)
 
 
+def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int, warmup: int = 1) -> dict:
+    """ms per SPH step of a coupled simulation's step and of its parts, each timed on its own.
+
+    ``step``: the whole coupled step; ``coupler``: the coupler's kernels (before_forces and
+    after_pass of every pass); ``exchange``: forces to the engine and positions/velocities back,
+    ``dem``: the engine's DEM steps, both per SPH step (an exchange serves steps_per_exchange).
+    """
+    s, c, dem = sim.solver, sim.coupler, sim.dem
+    s.until_d.fill_(1.0e30)
+    for _ in range(warmup):
+        s.step()
+    total = ms_per_call(device, s.step, steps)
+
+    def coupler_kernels():
+        c.before_forces()
+        for k in range(s.passes):
+            c.after_pass(k)
+
+    def exchange():
+        dem.set_external(c.force)
+        c._fetch()
+
+    per = c.steps_per_exchange
+    return {"step": total, "coupler": ms_per_call(device, coupler_kernels, part_calls),
+            "exchange": ms_per_call(device, exchange, part_calls) / per,
+            "dem": ms_per_call(device, lambda: (dem.step_begin(c.dem_steps), dem.step_end()), part_calls) / per}
+
 
 def main(args) -> int:
     from sphdem.runner import default_device
@@ -72,20 +99,9 @@ def main(args) -> int:
                 print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
                 continue
             try:
-                s, c, dem = sim.solver, sim.coupler, sim.dem
-                s.until_d.fill_(1.0e30)
-                s.step()
-                t_coupled = ms_per_call(device, s.step, args.steps)
-
-                def coupler_only():
-                    c.before_forces()
-                    for k in range(s.passes):
-                        c.after_pass(k)
-
-                t_coupler = ms_per_call(device, coupler_only, args.steps)
-                t_dem = ms_per_call(device, lambda: (dem.step_begin(c.dem_steps), dem.step_end()), args.steps)
-                print(f"{engine:>9} {n_sph:>9d} {dem.n:>7d} {t_alone:>10.3f} {t_coupled:>9.3f} "
-                      f"{100 * (t_coupled / t_alone - 1):>6.1f}% {t_coupler:>8.3f} {t_dem:>9.3f}", flush=True)
+                t = split_times(sim, device, args.steps, args.steps)
+                print(f"{engine:>9} {n_sph:>9d} {sim.dem.n:>7d} {t_alone:>10.3f} {t['step']:>9.3f} "
+                      f"{100 * (t['step'] / t_alone - 1):>6.1f}% {t['coupler']:>8.3f} {t['dem']:>9.3f}", flush=True)
             finally:
                 sim.close()
     finally:

@@ -12,9 +12,8 @@ from pathlib import Path
 
 import warp as wp
 
-from sphdem.timing import ms_per_call
-
 from sphdem.case import load
+from sphdem.couplers.bench import split_times
 from sphdem.couplers.simulation import CoupledSimulation
 from sphdem.validation.runs import variant
 
@@ -47,29 +46,11 @@ def main(args) -> int:
                 print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
                 continue
             try:
-                s, c, dem = sim.solver, sim.coupler, sim.dem
-                s.until_d.fill_(1.0e30)
-                for _ in range(3):
-                    s.step()
-                total = ms_per_call(device, s.step, args.steps)
-
-                def coupler_kernels():
-                    c.before_forces()
-                    for k in range(s.passes):
-                        c.after_pass(k)
-
-                def exchange():
-                    dem.set_external(c.force)
-                    c._fetch()
-
-                per = c.steps_per_exchange
-                t_cpl = ms_per_call(device, coupler_kernels, 10)
-                t_exch = ms_per_call(device, exchange, 10) / per
-                t_dem = ms_per_call(device, lambda: (dem.step_begin(c.dem_steps), dem.step_end()), 10) / per
-                t_sph = total - t_cpl - t_exch - t_dem
-                per_second = total * 1e-3 / case.sph.dt
-                print(f"{engine:>9} {s.n:>8d} {dem.n:>7d} {total:>8.3f} {per_second:>15.1f} {t_sph:>7.3f} "
-                      f"{t_cpl:>8.3f} {t_exch:>9.3f} {t_dem:>7.3f}", flush=True)
+                t = split_times(sim, device, args.steps, 10, warmup=3)
+                t_sph = t["step"] - t["coupler"] - t["exchange"] - t["dem"]
+                per_second = t["step"] * 1e-3 / case.sph.dt
+                print(f"{engine:>9} {sim.solver.n:>8d} {sim.dem.n:>7d} {t['step']:>8.3f} {per_second:>15.1f} "
+                      f"{t_sph:>7.3f} {t['coupler']:>8.3f} {t['exchange']:>9.3f} {t['dem']:>7.3f}", flush=True)
             finally:
                 sim.close()
     finally:
