@@ -52,18 +52,24 @@ def _state(sim):
     return s.params.mass * int(fluid.sum()), volume, vz, z_bed
 
 
-def run_once(case, device: str, work: Path, R: float) -> dict:
+def masses(case, device: str, work: Path) -> tuple[float, float, float]:
+    """The bed's mass and buoyant weight, and the fluid's mass (kg, N, kg)."""
     from sphdem.adapters.dem_build import build_particles
     from sphdem.couplers.simulation import CoupledSimulation
 
-    parts = build_particles(case.dem, case.dem.engine)
-    m_bed = float(parts.mass.sum())
-    weight = m_bed * abs(case.dem.gravity[2])
+    m_bed = float(build_particles(case.dem, case.dem.engine).mass.sum())
     probe = CoupledSimulation(case, device, work / "probe")
     try:
         m_fluid = _state(probe)[0]
     finally:
         probe.close()
+    return m_bed, m_bed * abs(case.dem.gravity[2]), m_fluid
+
+
+def run_once(case, device: str, work: Path, R: float, weight: float, m_fluid: float) -> dict:
+    """One run with M_f f = R W: superficial velocity U (m/s) over its second half, bed rise (m)."""
+    from sphdem.couplers.simulation import CoupledSimulation
+
     end = LIFT_TIME if R > 1.0 else case.run.end_time
     c = variant(case, physics={"gravity": (0.0, 0.0, R * weight / m_fluid)}, run={"end_time": end})
     box = float(np.prod(np.subtract(c.domain.max, c.domain.min)))
@@ -78,7 +84,7 @@ def run_once(case, device: str, work: Path, R: float) -> dict:
     finally:
         sim.close()
     return {"R": R, "U": float(np.mean(U[SAMPLES // 2:])), "U_spread": float(np.ptp(U[SAMPLES // 2:])),
-            "rise": z1 - z0, "t": end, "weight": weight, "m_bed": m_bed, "m_fluid": m_fluid, "f": c.physics.gravity[2]}
+            "rise": z1 - z0, "t": end}
 
 
 def run_case(quick: bool, device: str, work: Path) -> CaseResult:
@@ -87,14 +93,15 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
     d = 2 * case.dem.spheres[0].radius
     mu, rho = case.physics.viscosity, case.physics.density
     height = case.domain.max[2] - case.domain.min[2]
-    rest = [run_once(case, device, work, R) for R in RESTING]
-    lift = run_once(case, device, work, LIFTING)
-    f_mf = rest[0]["weight"] / rest[0]["m_fluid"]
+    m_bed, weight, m_fluid = masses(case, device, work)
+    rest = [run_once(case, device, work, R, weight, m_fluid) for R in RESTING]
+    lift = run_once(case, device, work, LIFTING, weight, m_fluid)
+    f_mf = weight / m_fluid
     drive = rho * f_mf * height / BED_HEIGHT  # Pa/m driving the pore fluid at R = 1
     u_mf_ergun = brentq(lambda U: ergun(U, POROSITY, d, mu, rho) - drive, 1e-6, 10.0)
     (R0, U0), (R1, U1) = [(r["R"], r["U"]) for r in rest]
     u_mf = U0 + (1.0 - R0) * (U1 - U0) / (R1 - R0)
-    a = (LIFTING - 1.0) * lift["weight"] / (lift["m_bed"] + lift["m_fluid"])
+    a = (LIFTING - 1.0) * weight / (m_bed + m_fluid)
     res = CaseResult()
     res.metrics += [
         # 10 %: the 2 mm coupling kernel smears the porosity over a support at each end of the bed
