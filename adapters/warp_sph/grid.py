@@ -60,7 +60,7 @@ class CellList:
         self.n = n
         wp.launch(kg.cell_keys, dim=n, inputs=[x, self.grid], outputs=[self.keys, self.perm], device=self.device)
         wp.utils.radix_sort_pairs(self.keys, self.perm, n)
-        wp.launch(kg.cell_offsets, dim=n + 1, inputs=[self.keys, n, self.ncells], outputs=[self.offsets],
+        wp.launch(kg.cell_offsets, dim=self.ncells + 1, inputs=[self.keys, n], outputs=[self.offsets],
                   device=self.device)
 
     def neighbour_counts(self, x: wp.array, support: float, reach: int) -> np.ndarray:

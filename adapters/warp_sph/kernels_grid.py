@@ -17,17 +17,21 @@ def cell_keys(x: wp.array(dtype=wp.vec3), g: Grid, keys: wp.array(dtype=wp.int32
 
 
 @wp.kernel
-def cell_offsets(keys: wp.array(dtype=wp.int32), n: int, ncells: int, offsets: wp.array(dtype=wp.int32)):
-    # offsets[c] = first sorted index whose key >= c, for c = 0..ncells (no atomics, deterministic)
-    i = wp.tid()
-    lo = int(-1)
-    if i > 0:
-        lo = keys[i - 1]
-    hi = ncells
-    if i < n:
-        hi = keys[i]
-    for c in range(lo + 1, hi + 1):
-        offsets[c] = i
+def cell_offsets(keys: wp.array(dtype=wp.int32), n: int, offsets: wp.array(dtype=wp.int32)):
+    # offsets[c] = first sorted index whose key >= c, for c = 0..ncells: one thread per cell,
+    # a binary search of the sorted keys (no atomics, deterministic). One thread per particle
+    # filling the empty cells after it would leave one thread to fill the whole empty top or
+    # bottom of the grid alone (2 ms at 4 M particles on an H100).
+    c = wp.tid()
+    lo = int(0)
+    hi = n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if keys[mid] < c:
+            lo = mid + 1
+        else:
+            hi = mid
+    offsets[c] = lo
 
 
 @wp.kernel

@@ -46,3 +46,16 @@ def test_sort_is_by_cell_and_offsets_bound_each_cell(device):
     perm = cells.perm.numpy()[: len(x)]
     for c in np.unique(keys)[:50]:
         assert np.all(np.diff(perm[offsets[c]:offsets[c + 1]]) > 0)
+
+
+def test_offsets_of_empty_cells_below_and_above_the_particles(device):
+    # particles in a middle slab only: the empty bottom and top of the grid point at 0 and n
+    rng = np.random.default_rng(5)
+    hi = np.array([0.5, 0.4, 1.0])
+    x = (rng.random((1500, 3)) * [0.5, 0.4, 0.2] + [0.0, 0.0, 0.45]).astype(np.float32)
+    cells = CellList(make_grid(np.zeros(3), hi, 0.1, 2, (False, False, False)), len(x), device)
+    cells.build(wp.array(x, dtype=wp.vec3, device=device), len(x))
+    keys = cells.keys.numpy()[: len(x)]
+    expect = np.searchsorted(keys, np.arange(cells.ncells + 1), side="left")
+    assert keys[0] > 100 and keys[-1] < cells.ncells - 100
+    assert np.array_equal(cells.offsets.numpy(), expect)
