@@ -1,0 +1,101 @@
+"""GPU time per kernel in one step of the benchmark cases (CUDA activity timing).
+
+    python tools/profile_kernels.py sph [--dp 0.0034] [--reach 2]
+    python tools/profile_kernels.py coupled [--dp 0.0058]
+    python tools/profile_kernels.py overflow --case CASE.toml
+
+Prints, per kernel or copy, the GPU time per step (ms), launches per step and share, sorted by
+time, plus the sum and the wall time of the same steps. A development tool: the figures that
+docs/performance.md records come from ``sphdem bench``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shutil
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import warp as wp
+
+
+def profile(step, steps: int, device) -> tuple[list, float]:
+    for _ in range(3):
+        step()
+    wp.synchronize_device(device)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step()
+    wp.synchronize_device(device)
+    wall = 1e3 * (time.perf_counter() - t0) / steps
+    wp.timing_begin(cuda_filter=wp.TIMING_ALL)
+    for _ in range(steps):
+        step()
+    results = wp.timing_end()
+    return results, wall
+
+
+def report(title: str, results, wall: float, steps: int) -> None:
+    total = defaultdict(float)
+    count = defaultdict(int)
+    for r in results:
+        name = r.name.split("(")[0][:60]
+        total[name] += r.elapsed
+        count[name] += 1
+    gpu = sum(total.values()) / steps
+    print(f"\n{title}: wall {wall:.3f} ms/step, GPU activity {gpu:.3f} ms/step")
+    if not gpu:
+        return
+    print(f"{'ms/step':>9} {'launches':>8} {'share':>6}  activity")
+    for name, t in sorted(total.items(), key=lambda kv: -kv[1])[:30]:
+        print(f"{t / steps:>9.4f} {count[name] / steps:>8.1f} {100 * t / steps / gpu:>5.1f}%  {name}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=["sph", "coupled", "overflow"])
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--dp", type=float, default=None)
+    ap.add_argument("--reach", type=int, default=2)
+    ap.add_argument("--case", default=None)
+    ap.add_argument("--steps", type=int, default=10)
+    a = ap.parse_args()
+    from sphdem.adapters.warp_sph.bench import CASE
+    from sphdem.adapters.warp_sph.solver import SphSolver
+    from sphdem.case import load
+
+    wp.init()
+    work = Path(tempfile.mkdtemp(prefix="sphdem-profile-"))
+    try:
+        if a.what == "sph":
+            base = load(CASE)
+            case = dataclasses.replace(base, sph=dataclasses.replace(base.sph, dp=a.dp or 0.0034))
+            s = SphSolver(case, a.device, reach=a.reach)
+            s.until_d.fill_(1.0e9)
+            res, wall = profile(s.step, a.steps, a.device)
+            report(f"sph, {s.n} particles, reach {a.reach}", res, wall, a.steps)
+        else:
+            from sphdem.couplers.bench import bed_case
+            from sphdem.couplers.simulation import CoupledSimulation
+            from sphdem.validation.runs import variant
+
+            if a.what == "coupled":
+                case = bed_case(a.dp or 0.0058, 50_000, "warp_dem")
+            else:
+                case = variant(load(a.case), coupling={"settle_time": 0.0})
+            sim = CoupledSimulation(case, a.device, work / "run")
+            try:
+                sim.solver.until_d.fill_(1.0e30)
+                res, wall = profile(sim.solver.step, a.steps, a.device)
+                report(f"{a.what}, {sim.solver.n} SPH + {sim.dem.n} DEM", res, wall, a.steps)
+            finally:
+                sim.close()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
