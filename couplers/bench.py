@@ -1,8 +1,10 @@
 """``sphdem bench coupled``: the SPH step alone vs the coupled step, and where the time goes.
 
 The GPUSPH-matched dam break (adapters/warp_sph/benchmarks) with a permeable bed of DEM spheres
-laid on the tank floor downstream of the water column: ~1 M SPH and ~50 k DEM particles at the
-default sizes. Each phase is timed on its own with device synchronisation.
+on the tank floor under the water column: ~1 M SPH and ~50 k DEM particles at the default
+sizes. The bed is submerged from the start, so every sphere, and the fluid in and above the
+bed, does its full coupling work in the timed steps (a bed downstream of the column stays dry
+while they run). Each phase is timed on its own with device synchronisation.
 """
 from __future__ import annotations
 
@@ -33,16 +35,16 @@ def add_arguments(parser):
 
 
 def bed_case(dp: float, n_spheres: int, engine: str):
-    """The benchmark dam break with a lattice bed of ~n_spheres of diameter dp on the floor."""
+    """The benchmark dam break with a lattice bed of ~n_spheres of diameter dp under its water column."""
     base = load(SPH_CASE)
     d = dp
-    length, width = 0.8, 0.67
+    length, width = 0.4, 0.67
     per_layer = int(length / d) * int(width / d)
     layers = max(1, round(n_spheres / per_layer))
     dem = Dem(engine=engine, dt=1.0e-5, gravity=(0.0, 0.0, -9.81),
               materials=[DemMaterial(name="rock", density=2650.0, stiffness_normal=1.0e3)],
               spheres=[DemSpheres(group="bed", material="rock", radius=d / 2, arrangement="lattice",
-                                  min=(0.7, 0.0, 0.0), max=(0.7 + length, width, layers * d))])
+                                  min=(0.0, 0.0, 0.0), max=(length, width, layers * d))])
     coupling = Coupling(support=2.5 * d, porosity_min=0.3)
     sph = dataclasses.replace(base.sph, dp=dp, dt=1.0e-5)
     return dataclasses.replace(base, sph=sph, dem=dem, coupling=coupling)
