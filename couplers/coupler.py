@@ -95,6 +95,7 @@ class Coupler:
                                 f"three coupling supports ({3 * c.support:g} m)")
         self.dgrid = make_grid(lo, hi, c.support, 1, periodic)
         self.dcells = CellList(self.dgrid, max(1, self.n_dem), d)
+        self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within a cell of a sphere
         edge = min(float(sph.grid.cell[k]) for k in range(3))
         self.reach = int(math.ceil(c.support / edge - 1e-9))
         for k, axis in enumerate("xyz"):
@@ -102,6 +103,7 @@ class Coupler:
                 raise CaseError("coupling.support", f"{c.support:g} m is too large for the periodic {axis} extent")
 
         n = max(1, self.n_dem)
+        self.n_pinned = int(np.sum(models == MODEL_CODE["impermeable"]))
         self.model = wp.array(models.astype(np.int32), dtype=wp.int32, device=d)
         self.radius = dem.radii()
         self.volume = dem.volumes()
@@ -141,6 +143,8 @@ class Coupler:
         if self.n_dem == 0:
             return
         self.dcells.build(self.dem_x, self.n_dem)
+        wp.launch(kc.dilate_occupancy, dim=self.dcells.ncells, inputs=[self.dcells.offsets, self.dgrid],
+                  outputs=[self.near], device=self.device)
         wp.launch(kc.gather_dem, dim=self.n_dem,
                   inputs=[self.dem_x, self.dem_v, self.radius, self.volume, self.model, self.dcells.perm],
                   outputs=[self.dx4, self.dvel, self.drad, self.dvol, self.dmodel], device=self.device)
@@ -158,6 +162,8 @@ class Coupler:
     # ---- hooks called by the SPH solver ----------------------------------------------------------
 
     def before_sort(self) -> None:
+        if self.n_pinned == 0:
+            return
         s = self.sph.state
         wp.launch(kc.set_pinned, dim=self.sph.n, inputs=[s["kind"], s["body"], self.dem_x, self.dem_v],
                   outputs=[s["x"], s["v"]], device=self.device)
@@ -165,8 +171,8 @@ class Coupler:
     def _porosity(self) -> None:
         s = self.sph.state
         wp.launch(kc.sph_porosity, dim=self.sph.n,
-                  inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min,
-                          self.planes, self.n_planes],
+                  inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near, self.ck,
+                          self.eps_min, self.planes, self.n_planes],
                   outputs=[self.solid, self.eps_raw if self.smooth else s["eps"]], device=self.device)
         if self.smooth:
             sph = self.sph
@@ -193,8 +199,8 @@ class Coupler:
                               self.mass, self.mu],
                       outputs=[self.fd, self.norm, self.vf, self.rhof], device=self.device)
             wp.launch(kc.drag_reaction, dim=sph.n,
-                      inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.fd,
-                              self.norm, self.mass],
+                      inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near,
+                              self.ck, self.fd, self.norm, self.mass],
                       outputs=[s["ext"]], device=self.device)
             self.fp.zero_()
             self.fpin.zero_()
@@ -205,14 +211,18 @@ class Coupler:
         sph = self.sph
         s = sph.state
         w = self.pass_weight
-        if sph.porous:
+        # the pressure share is linear in each pass's pressure acceleration and the rest of it
+        # (positions, porosity, solid) is fixed within a step: one gather after the last pass
+        if sph.porous and k == sph.passes - 1:
+            acc = sph.acc_pressure
             wp.launch(kc.pressure_share, dim=self.n_dem,
-                      inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, sph.acc_pressure,
-                              sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass, w, self.planes,
-                              self.n_planes],
+                      inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, acc[0], acc[k],
+                              int(sph.passes), sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass, w,
+                              self.planes, self.n_planes],
                       outputs=[self.fp], device=self.device)
-        wp.launch(kc.pinned_force, dim=sph.n, inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, w],
-                  outputs=[self.fpin], device=self.device)
+        if self.n_pinned:
+            wp.launch(kc.pinned_force, dim=sph.n, inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, w],
+                      outputs=[self.fpin], device=self.device)
 
     def after_step(self) -> None:
         self._step_in_exchange += 1

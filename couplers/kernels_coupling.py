@@ -8,7 +8,8 @@ used to take it back, and momentum balances to round-off.
 """
 import warp as wp
 
-from sphdem.adapters.warp_sph.cells import Grid, cell_coord, cell_fraction, row_range, separation
+from sphdem.adapters.warp_sph.cells import (Grid, cell_coord, cell_fraction, linear_cell, row_range, separation,
+                                            wrap_or_skip)
 from sphdem.adapters.warp_sph.constants import FLUID, PINNED
 from sphdem.adapters.warp_sph.laws import KernelConstants, kernel_value
 
@@ -64,13 +65,38 @@ def solid_with_images(xa: wp.vec3, dx4: wp.array(dtype=wp.vec4), doffsets: wp.ar
 
 
 @wp.kernel
+def dilate_occupancy(doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32)):
+    # near[c] = 1 where cell c or one of its 26 neighbours holds a sphere: a point farther from
+    # every sphere than one cell (>= the coupling support) skips its sums. Wall images need no
+    # cells of their own: a sphere within h of the image of x is within h of x itself.
+    c = wp.tid()
+    nx = dgrid.dims[0]
+    ny = dgrid.dims[1]
+    cx = c % nx
+    cy = (c // nx) % ny
+    cz = c // (nx * ny)
+    hit = int(0)
+    for dz in range(-1, 2):
+        z = wrap_or_skip(cz + dz, dgrid.dims[2], dgrid.periodic[2])
+        for dy in range(-1, 2):
+            y = wrap_or_skip(cy + dy, ny, dgrid.periodic[1])
+            for dx in range(-1, 2):
+                xx = wrap_or_skip(cx + dx, nx, dgrid.periodic[0])
+                if z >= 0 and y >= 0 and xx >= 0:
+                    lc = xx + nx * (y + ny * z)
+                    if doffsets[lc + 1] > doffsets[lc]:
+                        hit = 1
+    near[c] = hit
+
+
+@wp.kernel
 def sph_porosity(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
-                 doffsets: wp.array(dtype=wp.int32), dgrid: Grid, ck: CouplingKernel, eps_min: float,
-                 planes: wp.array(dtype=wp.vec4), n_planes: int,
+                 doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
+                 eps_min: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
                  solid: wp.array(dtype=float), eps: wp.array(dtype=float)):
     # dx4 = (x, V) of permeable spheres (V = 0 for the others)
     i = wp.tid()
-    if kind[i] != FLUID:
+    if kind[i] != FLUID or near[linear_cell(dgrid, cell_coord(dgrid, x[i]))] == 0:
         solid[i] = 0.0
         eps[i] = 1.0
         return
@@ -161,14 +187,14 @@ def _build_fluid_at_dem(drag: str):
 @wp.kernel
 def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                   dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
-                  ck: CouplingKernel, fd: wp.array(dtype=wp.vec3), norm: wp.array(dtype=float), mass: float,
-                  ext: wp.array(dtype=wp.vec3)):
+                  near: wp.array(dtype=wp.int32), ck: CouplingKernel, fd: wp.array(dtype=wp.vec3),
+                  norm: wp.array(dtype=float), mass: float, ext: wp.array(dtype=wp.vec3)):
     # -F_d of each sphere shared among the fluid particles with the weights that averaged it
     i = wp.tid()
     ext[i] = wp.vec3(0.0, 0.0, 0.0)
-    if kind[i] != FLUID:
-        return
     xa = x[i]
+    if kind[i] != FLUID or near[linear_cell(dgrid, cell_coord(dgrid, xa))] == 0:
+        return
     va = mass / rho[i]
     cc = cell_coord(dgrid, xa)
     f = cell_fraction(dgrid, xa, cc)
@@ -187,10 +213,13 @@ def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: 
 
 @wp.func
 def pressure_share_sum(xp: wp.vec3, vp: float, x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32),
-                       eps: wp.array(dtype=float), solid: wp.array(dtype=float),
-                       acc_pressure: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
-                       ck: CouplingKernel, mass: float):
-    """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid particles around xp (N)."""
+                       eps: wp.array(dtype=float), solid: wp.array(dtype=float), acc_0: wp.array(dtype=wp.vec3),
+                       acc_1: wp.array(dtype=wp.vec3), passes: int, offsets: wp.array(dtype=wp.int32), g: Grid,
+                       reach: int, ck: CouplingKernel, mass: float):
+    """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid particles around xp (N).
+
+    g_a (m/s^2) is the pressure acceleration of pass 0, plus that of pass 1 when ``passes`` is 2.
+    """
     cc = cell_coord(g, xp)
     f = cell_fraction(g, xp, cc)
     s = wp.vec3(0.0, 0.0, 0.0)
@@ -202,17 +231,20 @@ def pressure_share_sum(xp: wp.vec3, vp: float, x: wp.array(dtype=wp.vec3), kind:
                     if kind[a] == FLUID and solid[a] > 0.0:
                         d = separation(g, x[a], xp)
                         w = vp * coupling_weight(ck, wp.dot(d, d)) / solid[a]
-                        s += ((1.0 - eps[a]) * mass * w) * acc_pressure[a]
+                        g_a = acc_0[a]
+                        if passes == 2:
+                            g_a = g_a + acc_1[a]
+                        s += ((1.0 - eps[a]) * mass * w) * g_a
     return s
 
 
 @wp.kernel
 def pressure_share(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
                    kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
-                   acc_pressure: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
-                   ck: CouplingKernel, mass: float, weight: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
-                   fp: wp.array(dtype=wp.vec3)):
-    # the (1 - eps_a) share of each fluid particle's pressure force, handed to the spheres around
+                   acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int,
+                   offsets: wp.array(dtype=wp.int32), g: Grid, reach: int, ck: CouplingKernel, mass: float,
+                   weight: float, planes: wp.array(dtype=wp.vec4), n_planes: int, fp: wp.array(dtype=wp.vec3)):
+    # the (1 - eps_a) share of each fluid particle's pressure force (of every pass), handed to the spheres around
     # it (and to their wall images, which stand for them) in proportion to V_p W / S_a, so the
     # spheres together receive exactly sum_a (1 - eps_a) m g_a: -V_p grad p averaged around p
     p = wp.tid()
@@ -220,13 +252,13 @@ def pressure_share(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32
         return
     q = dx4[p]
     xp = wp.vec3(q[0], q[1], q[2])
-    s = pressure_share_sum(xp, q[3], x, kind, eps, solid, acc_pressure, offsets, g, reach, ck, mass)
+    s = pressure_share_sum(xp, q[3], x, kind, eps, solid, acc_0, acc_1, passes, offsets, g, reach, ck, mass)
     for m in range(n_planes):
         pl = planes[m]
         gap = wp.dot(wp.vec3(pl[0], pl[1], pl[2]), xp) - pl[3]
         if gap >= 0.0 and gap < ck.h:
-            s += pressure_share_sum(mirror(xp, pl), q[3], x, kind, eps, solid, acc_pressure, offsets, g, reach, ck,
-                                    mass)
+            s += pressure_share_sum(mirror(xp, pl), q[3], x, kind, eps, solid, acc_0, acc_1, passes, offsets, g,
+                                    reach, ck, mass)
     fp[p] = fp[p] + weight * s
 
 

@@ -75,7 +75,8 @@ class SphSolver:
         self.rhoh = wp.zeros(n, dtype=float, device=d)
         self.acc = wp.zeros(n, dtype=wp.vec3, device=d)
         self.drho = wp.zeros(n, dtype=float, device=d)
-        self.acc_pressure = wp.zeros(n, dtype=wp.vec3, device=d)  #: unscaled pressure part (porous)
+        # unscaled pressure part of each interaction pass (porous only; the coupler reads both)
+        self.acc_pressure = [wp.zeros(n if porous else 1, dtype=wp.vec3, device=d) for _ in range(2)]
         self.xr = wp.zeros(n, dtype=wp.vec4, device=d)
         self.vp = wp.zeros(n, dtype=wp.vec4, device=d)
 
@@ -148,13 +149,13 @@ class SphSolver:
                       device=self.device)
             self.state[k], self._spare[k] = self._spare[k], self.state[k]
 
-    def interact(self, want_stats: bool) -> None:
-        """Accelerations and density rates of the packed state in xr, vp."""
+    def interact(self, want_stats: bool, pass_index: int = 0) -> None:
+        """Accelerations and density rates of the packed state in xr, vp (pass 0 or 1 of a step)."""
         s = self.state
         wp.launch(self.kernel, dim=self.n,
                   inputs=[self.xr, self.vp, s["kind"], self.cells.offsets, self.grid, self.kconst, self.const,
                           s["ext"], s["eps"], self.stats, int(want_stats)],
-                  outputs=[self.acc, self.drho, self.acc_pressure], device=self.device)
+                  outputs=[self.acc, self.drho, self.acc_pressure[pass_index]], device=self.device)
 
     def step(self) -> None:
         """One time step (dt chosen on the device, clamped to land on ``until``)."""
@@ -177,7 +178,7 @@ class SphSolver:
                       inputs=[s["x"], s["v"], s["rho"], self.acc, self.drho, s["kind"], s["body"], self.motion,
                               self.time_d, self.dt_d, s["eps"], self.const],
                       outputs=[self.xh, self.vh, self.rhoh, self.xr, self.vp], device=d)
-            self.interact(want_stats=False)
+            self.interact(want_stats=False, pass_index=1)
             if cpl is not None:
                 cpl.after_pass(1)
             wp.launch(ki.symplectic_correct, dim=self.n,
