@@ -93,7 +93,7 @@ class Coupler:
             if periodic[k] and hi[k] - lo[k] < 3.0 * c.support * (1 - 1e-9):
                 raise CaseError("coupling.support", f"the periodic {axis} extent {hi[k] - lo[k]:g} m must be at least "
                                 f"three coupling supports ({3 * c.support:g} m)")
-        self.dgrid = make_grid(lo, hi, c.support, 1, periodic)
+        self.dgrid = make_grid(lo, hi, c.support, int(kc.DEM_REACH), periodic)
         self.dcells = CellList(self.dgrid, max(1, self.n_dem), d)
         self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within a cell of a sphere
         edge = min(float(sph.grid.cell[k]) for k in range(3))

@@ -19,6 +19,11 @@ wp.set_module_options({"enable_backward": False})
 
 PERMEABLE = wp.constant(1)
 IMPERMEABLE = wp.constant(2)
+#: the coupler's DEM cells have an edge of support / DEM_REACH: sums over the spheres around a
+#: point walk (2 DEM_REACH + 1)^2 rows trimmed to the support sphere. Stones of small spheres
+#: put ~170 spheres in a cell of the overflow case's 2.16 m support; cells of half that edge
+#: visit about a third as many candidates as 27 cells of the full edge.
+DEM_REACH = wp.constant(2)
 
 
 @wp.func
@@ -35,10 +40,10 @@ def solid_sum(xa: wp.vec3, dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtyp
     cc = cell_coord(dgrid, xa)
     f = cell_fraction(dgrid, xa, cc)
     s = float(0.0)
-    for dz in range(-1, 2):
-        for dy in range(-1, 2):
+    for dz in range(-DEM_REACH, DEM_REACH + 1):
+        for dy in range(-DEM_REACH, DEM_REACH + 1):
             for piece in range(2):
-                rng = row_range(dgrid, doffsets, cc, f, dy, dz, 1, piece, ck.h2)
+                rng = row_range(dgrid, doffsets, cc, f, dy, dz, DEM_REACH, piece, ck.h2)
                 for p in range(rng[0], rng[1]):
                     q = dx4[p]
                     d = separation(dgrid, xa, wp.vec3(q[0], q[1], q[2]))
@@ -66,8 +71,8 @@ def solid_with_images(xa: wp.vec3, dx4: wp.array(dtype=wp.vec4), doffsets: wp.ar
 
 @wp.kernel
 def dilate_occupancy(doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32)):
-    # near[c] = 1 where cell c or one of its 26 neighbours holds a sphere: a point farther from
-    # every sphere than one cell (>= the coupling support) skips its sums. Wall images need no
+    # near[c] = 1 where a cell within DEM_REACH cells of c holds a sphere: a point farther from
+    # every sphere than that (>= the coupling support) skips its sums. Wall images need no
     # cells of their own: a sphere within h of the image of x is within h of x itself.
     c = wp.tid()
     nx = dgrid.dims[0]
@@ -76,11 +81,11 @@ def dilate_occupancy(doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.a
     cy = (c // nx) % ny
     cz = c // (nx * ny)
     hit = int(0)
-    for dz in range(-1, 2):
+    for dz in range(-DEM_REACH, DEM_REACH + 1):
         z = wrap_or_skip(cz + dz, dgrid.dims[2], dgrid.periodic[2])
-        for dy in range(-1, 2):
+        for dy in range(-DEM_REACH, DEM_REACH + 1):
             y = wrap_or_skip(cy + dy, ny, dgrid.periodic[1])
-            for dx in range(-1, 2):
+            for dx in range(-DEM_REACH, DEM_REACH + 1):
                 xx = wrap_or_skip(cx + dx, nx, dgrid.periodic[0])
                 if z >= 0 and y >= 0 and xx >= 0:
                     lc = xx + nx * (y + ny * z)
@@ -199,10 +204,10 @@ def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: 
     cc = cell_coord(dgrid, xa)
     f = cell_fraction(dgrid, xa, cc)
     s = wp.vec3(0.0, 0.0, 0.0)
-    for dz in range(-1, 2):
-        for dy in range(-1, 2):
+    for dz in range(-DEM_REACH, DEM_REACH + 1):
+        for dy in range(-DEM_REACH, DEM_REACH + 1):
             for piece in range(2):
-                rng = row_range(dgrid, doffsets, cc, f, dy, dz, 1, piece, ck.h2)
+                rng = row_range(dgrid, doffsets, cc, f, dy, dz, DEM_REACH, piece, ck.h2)
                 for p in range(rng[0], rng[1]):
                     if norm[p] > 0.0:
                         q = dx4[p]
@@ -271,7 +276,7 @@ def pinned_force(kind: wp.array(dtype=wp.int32), body: wp.array(dtype=wp.int32),
     if kind[i] != PINNED:
         return
     r = body[i]
-    fpin[r] = fpin[r] + (weight * xr[i][3] * volume[r]) * acc[i]
+    fpin[r] = fpin[r] + (weight * wp.abs(xr[i][3]) * volume[r]) * acc[i]  # xr[3] = -rho: not fluid
 
 
 @wp.kernel

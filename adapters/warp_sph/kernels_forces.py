@@ -42,11 +42,11 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                  ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), stats: wp.array(dtype=float),
                  want_stats: int, acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
                  acc_pressure: wp.array(dtype=wp.vec3)):
-        # xr = (x, y, z, rho); vp = (vx, vy, vz, p/rho^2)
+        # xr = (x, y, z, rho), rho < 0 marking a particle that is not fluid; vp = (vx, vy, vz, p/rho^2)
         i = wp.tid()
         a4 = xr[i]
         xa = wp.vec3(a4[0], a4[1], a4[2])
-        rho_a = a4[3]
+        rho_a = wp.abs(a4[3])
         u4 = vp[i]
         va = wp.vec3(u4[0], u4[1], u4[2])
         P_a = u4[3]
@@ -73,7 +73,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                             d = separation(g, xa, xb)
                         r2 = wp.dot(d, d)
                         if r2 < k.h2 and j != i:
-                            rho_b = b4[3]
+                            rho_b = wp.abs(b4[3])
                             w4 = vp[j]
                             vab = va - wp.vec3(w4[0], w4[1], w4[2])
                             r = wp.sqrt(r2)
@@ -89,7 +89,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                 if wp.static(artificial):
                                     acc_a += artificial_viscosity_acceleration(m, c.alpha, c.c0, rho_a, rho_b, mu, F, d)
                                 if wp.static(molteni or fourtakas):
-                                    if ka == FLUID and kind[j] == FLUID:
+                                    if ka == FLUID and b4[3] > 0.0:
                                         ri_a = rho_a
                                         ri_b = rho_b
                                         if wp.static(porous):  # diffuse the intrinsic density

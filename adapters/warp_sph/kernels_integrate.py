@@ -58,13 +58,18 @@ def wall_velocity(motion: Motion, body: int, t: float):
 
 
 @wp.func
-def pack(x: wp.vec3, v: wp.vec3, rho: float, eps: float, c: SphConstants):
-    """(x, rho) and (v, p/rho^2) for the interaction pass.
+def pack(x: wp.vec3, v: wp.vec3, rho: float, eps: float, kind: int, c: SphConstants):
+    """(x, +-rho) and (v, p/rho^2) for the interaction pass.
 
     rho is the density carried, eps rho in porous coupling: the EOS takes the intrinsic rho/eps.
+    The sign of the fourth component says whether the particle is fluid (+) or not (-), so the
+    pass learns a neighbour's kind from the record it reads anyway.
     """
     p = tait_pressure(rho / eps, c.rho0, c.B, c.gamma)
-    return wp.vec4(x[0], x[1], x[2], rho), wp.vec4(v[0], v[1], v[2], p / (rho * rho))
+    signed = rho
+    if kind != FLUID:
+        signed = -rho
+    return wp.vec4(x[0], x[1], x[2], signed), wp.vec4(v[0], v[1], v[2], p / (rho * rho))
 
 
 @wp.func
@@ -118,10 +123,10 @@ def pump(x: wp.vec3, v: wp.vec3, pumps: Recyclers):
 
 @wp.kernel
 def pack_state(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-               eps: wp.array(dtype=float), c: SphConstants, xr: wp.array(dtype=wp.vec4),
-               vp: wp.array(dtype=wp.vec4)):
+               eps: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), c: SphConstants,
+               xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4)):
     i = wp.tid()
-    a, b = pack(x[i], v[i], rho[i], eps[i], c)
+    a, b = pack(x[i], v[i], rho[i], eps[i], kind[i], c)
     xr[i] = a
     vp[i] = b
 
@@ -181,7 +186,7 @@ def symplectic_predict(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), r
     xh[i] = xn
     vh[i] = vn
     rhoh[i] = r
-    a, b = pack(xn, vn, r, eps[i], c)
+    a, b = pack(xn, vn, r, eps[i], ka, c)
     xr[i] = a
     vp[i] = b
 

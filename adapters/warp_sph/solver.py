@@ -199,7 +199,7 @@ class SphSolver:
     def pack(self) -> None:
         """EOS of the current state into the packed arrays of the interaction pass."""
         s = self.state
-        wp.launch(ki.pack_state, dim=self.n, inputs=[s["x"], s["v"], s["rho"], s["eps"], self.const],
+        wp.launch(ki.pack_state, dim=self.n, inputs=[s["x"], s["v"], s["rho"], s["eps"], s["kind"], self.const],
                   outputs=[self.xr, self.vp], device=self.device)
 
     @property
