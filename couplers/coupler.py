@@ -97,7 +97,7 @@ class Coupler:
         self.dcells = CellList(self.dgrid, max(1, self.n_dem), d)
         self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within a cell of a sphere
         edge = min(float(sph.grid.cell[k]) for k in range(3))
-        self.reach = int(math.ceil(c.support / edge - 1e-9))
+        self.reach = int(math.ceil((c.support + float(sph.grid.skin)) / edge - 1e-9))
         for k, axis in enumerate("xyz"):
             if periodic[k] and int(sph.grid.dims[k]) < 2 * self.reach + 1:
                 raise CaseError("coupling.support", f"{c.support:g} m is too large for the periodic {axis} extent")

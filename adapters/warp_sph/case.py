@@ -84,6 +84,11 @@ class Sph:
                      check=in_range(0.0, 1.0, lo_open=True))
     density_bounds: list[float] = key([0.7, 1.3], doc="[low, high] fluid density / rho0 allowed; outside stops the run")
     sync_every: int = key(20, doc="steps between host checks of time, output and instability flags", check=positive)
+    sort_skin: float = key(0.0, doc="re-sort by cell only once a particle has moved this far since the last sort "
+                           "(in dp; cell searches reach support + skin); 0 = sort every step",
+                           check=in_range(0.0, 1.0))
+    sort_interval_max: int = key(10, doc="with sort_skin > 0: re-sort at least every this many steps",
+                                 check=positive)
 
     def validate(self, path):
         lo_hi = self.density_bounds

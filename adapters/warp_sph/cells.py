@@ -12,7 +12,8 @@ neighbour loop is written once:
 
 A row (fixed dy, dz) is pruned when its cells lie farther than h from the particle in y-z,
 and its end cells along x are dropped when they lie farther than h, so the candidates
-approach the support sphere as cells shrink (reach 2 = cells of h/2).
+approach the support sphere as cells shrink (reach 2 = cells of h/2). With a skin (particles
+sorted a few steps ago, each moved less than the skin since) the pruning distance is h + skin.
 """
 import warp as wp
 
@@ -30,6 +31,7 @@ class Grid:
     periodic: wp.vec3i  #: 1 where the axis wraps
     box: wp.vec3  #: domain extent per axis, m
     inv_box: wp.vec3  #: 1/extent on periodic axes, 0 elsewhere (minimal image)
+    skin: float  #: m; particles may have moved this far since they were sorted into their cells
 
 
 @wp.func
@@ -99,7 +101,11 @@ def row_range(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec
         return empty
     gy = face_gap(dy, f[1], g.cell[1])
     gz = face_gap(dz, f[2], g.cell[2])
-    rem2 = h2 - gy * gy - gz * gz
+    reach2 = h2
+    if g.skin > 0.0:  # a neighbour within h now was within h + skin of where it was sorted
+        hs = wp.sqrt(h2) + g.skin
+        reach2 = hs * hs
+    rem2 = reach2 - gy * gy - gz * gz
     if rem2 <= 0.0:
         return empty
     # trim the row's ends to the cells that can hold a neighbour

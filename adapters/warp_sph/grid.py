@@ -17,12 +17,13 @@ from . import kernels_grid as kg
 from .cells import Grid
 
 
-def make_grid(lo, hi, support: float, reach: int, periodic: tuple[bool, bool, bool]) -> Grid:
+def make_grid(lo, hi, support: float, reach: int, periodic: tuple[bool, bool, bool], skin: float = 0.0) -> Grid:
+    """Cells of edge >= (support + skin) / reach over the box lo..hi (m)."""
     g = Grid()
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     ext = hi - lo
-    target = support / reach
+    target = (support + skin) / reach
     dims, inv_cell = [], []
     for k in range(3):
         n = max(1, int(math.floor(ext[k] / target))) if periodic[k] else max(1, int(math.ceil(ext[k] / target)))
@@ -35,6 +36,7 @@ def make_grid(lo, hi, support: float, reach: int, periodic: tuple[bool, bool, bo
     g.periodic = wp.vec3i(*[int(p) for p in periodic])
     g.box = wp.vec3(*ext)
     g.inv_box = wp.vec3(*[1.0 / ext[k] if periodic[k] else 0.0 for k in range(3)])
+    g.skin = float(skin)
     return g
 
 

@@ -2,7 +2,8 @@
 
 Per step (symplectic): sort by cell -> interaction at t -> time step -> predictor to
 t + dt/2 -> interaction at t + dt/2 -> corrector to t + dt. Verlet does one interaction per
-step. State arrays are kept in cell-sorted order (re-sorted every step for locality);
+step. State arrays are kept in cell-sorted order (re-sorted every step for locality, or with
+``[sph].sort_skin`` only when a particle may have moved a skin since the last sort);
 ``ids`` maps rows to particle ids. Time and time step stay on the device, so chunks of
 steps run without host synchronisation.
 """
@@ -81,7 +82,12 @@ class SphSolver:
         self.vp = wp.zeros(n, dtype=wp.vec4, device=d)
 
         self.reach = reach
-        self.grid = make_grid(case.domain.min, case.domain.max, p.support, reach, self.periodic)
+        # re-sort by cell only when a particle may have left its skin (0: every step)
+        self.skin = sph.sort_skin * sph.dp
+        self.grid = make_grid(case.domain.min, case.domain.max, p.support, reach, self.periodic, self.skin)
+        self.x_sorted = wp.zeros(n if self.skin > 0 else 1, dtype=wp.vec3, device=d)  #: positions at the last sort
+        self.since_sort = wp.zeros(1, dtype=wp.int32, device=d)  #: steps since the last sort
+        self.sort_due = wp.zeros(1, dtype=wp.int32, device=d)
         self.cells = CellList(self.grid, n, d)
         self.kconst = kernel_constants(p.support)
         self.const = make_constants(p, sph, case.domain)
@@ -148,6 +154,35 @@ class SphSolver:
             wp.launch(kg.gather, dim=self.n, inputs=[self.state[k], perm], outputs=[self._spare[k]],
                       device=self.device)
             self.state[k], self._spare[k] = self._spare[k], self.state[k]
+        if self.skin > 0:
+            self._sorted_now()
+
+    def _resort_in_place(self) -> None:
+        """Re-sort into the same buffers (a step recorded in a CUDA graph keeps its arrays)."""
+        d = self.device
+        self.cells.build(self.state["x"], self.n)
+        for k in self.state:
+            wp.launch(kg.gather, dim=self.n, inputs=[self.state[k], self.cells.perm], outputs=[self._spare[k]],
+                      device=d)
+            wp.launch(kg.assign, dim=self.n, inputs=[self._spare[k]], outputs=[self.state[k]], device=d)
+        self._sorted_now()
+
+    def _sorted_now(self) -> None:
+        wp.launch(kg.assign, dim=self.n, inputs=[self.state["x"]], outputs=[self.x_sorted], device=self.device)
+        wp.launch(kg.sorted_now, dim=1, inputs=[self.since_sort, self.sort_due], device=self.device)
+
+    def sort_if_due(self) -> None:
+        """Every step without a skin; with one, when a particle may leave it or the interval is up."""
+        if self.skin <= 0:
+            self.sort()
+            return
+        s = self.state
+        wp.launch(kg.sort_due, dim=self.n,
+                  inputs=[s["x"], self.x_sorted, s["v"], self.dt_d, self.skin, self.since_sort,
+                          self.case.sph.sort_interval_max],
+                  outputs=[self.sort_due], device=self.device)
+        wp.capture_if(self.sort_due, on_true=self._resort_in_place)
+        wp.launch(kg.count_step, dim=1, inputs=[self.since_sort], device=self.device)
 
     def interact(self, want_stats: bool, pass_index: int = 0) -> None:
         """Accelerations and density rates of the packed state in xr, vp (pass 0 or 1 of a step)."""
@@ -162,7 +197,7 @@ class SphSolver:
         cpl = self.coupling
         if cpl is not None:
             cpl.before_sort()
-        self.sort()
+        self.sort_if_due()
         s = self.state
         d = self.device
         if cpl is not None:
@@ -282,6 +317,9 @@ class SphSolver:
         arrays["sph_dt"] = self.dt_d.numpy()
         arrays["sph_dt_range"] = self.dt_range.numpy()
         arrays["sph_recycled"] = self.pumps.moved.numpy()
+        if self.skin > 0:  # the cells were built from these positions, in this order
+            arrays["sph_x_sorted"] = self.x_sorted.numpy()
+            arrays["sph_since_sort"] = self.since_sort.numpy()
         meta = {"time": self._time, "steps": self._steps, "verlet_count": self.verlet_count}
         return arrays, meta
 
@@ -291,6 +329,13 @@ class SphSolver:
         self.dt_d.assign(arrays["sph_dt"])
         self.dt_range.assign(arrays["sph_dt_range"])
         self.pumps.moved.assign(arrays["sph_recycled"])
+        if self.skin > 0:
+            # the saved order is sorted by the cells of x_sorted: rebuilding from it gives the same
+            # offsets and the identity order (stable sort), so the run continues bit for bit
+            self.x_sorted.assign(arrays["sph_x_sorted"])
+            self.since_sort.assign(arrays["sph_since_sort"])
+            self.sort_due.zero_()
+            self.cells.build(self.x_sorted, self.n)
         self._time, self._steps = float(meta["time"]), int(meta["steps"])
         self.verlet_count = int(meta["verlet_count"])
         self.time_d.fill_(self._time)

@@ -59,3 +59,34 @@ def test_offsets_of_empty_cells_below_and_above_the_particles(device):
     expect = np.searchsorted(keys, np.arange(cells.ncells + 1), side="left")
     assert keys[0] > 100 and keys[-1] < cells.ncells - 100
     assert np.array_equal(cells.offsets.numpy(), expect)
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True)])
+def test_stale_cells_with_a_skin_still_find_every_neighbour(device, periodic):
+    # sorted into cells, then moved by up to the skin: the search (h + skin) misses no neighbour
+    rng = np.random.default_rng(11)
+    hi = np.array([1.0, 0.5, 0.4])
+    h, skin = 0.11, 0.02
+    x = (rng.random((2500, 3)) * hi).astype(np.float32)
+    cells = CellList(make_grid(np.zeros(3), hi, h, 2, periodic, skin), len(x), device)
+    cells.build(wp.array(x, dtype=wp.vec3, device=device), len(x))
+    xs = x[cells.perm.numpy()[: len(x)]]
+    step = rng.normal(size=xs.shape)
+    step *= (0.999 * skin * rng.random(len(xs)) / np.linalg.norm(step, axis=1))[:, None]
+    moved = np.clip(xs + step, 0.0, hi - 1e-6).astype(np.float32)
+    for k in range(3):
+        if periodic[k]:
+            moved[:, k] = (xs[:, k] + step[:, k]) % hi[k]
+    counts = cells.neighbour_counts(wp.array(moved, dtype=wp.vec3, device=device), h, 2)
+    d = moved[:, None, :].astype(float) - moved[None, :, :]
+    for k in range(3):
+        if periodic[k]:
+            d[..., k] -= hi[k] * np.round(d[..., k] / hi[k])
+    r2 = (d**2).sum(-1)
+    np.fill_diagonal(r2, np.inf)
+    assert np.array_equal(counts, (r2 < h * h).sum(axis=1))
+    # the same stale cells searched without the skin miss neighbours: the skin is what finds them
+    blind = CellList(make_grid(np.zeros(3), hi, h + skin, 2, periodic), len(x), device)
+    blind.build(wp.array(x, dtype=wp.vec3, device=device), len(x))
+    missed = counts - blind.neighbour_counts(wp.array(moved, dtype=wp.vec3, device=device), h, 2)
+    assert missed.min() >= 0 and missed.sum() > 0

@@ -21,6 +21,7 @@ periodic = ["y"]
 dp = 0.006
 artificial_viscosity = 0.02
 integrator = "{integrator}"
+sort_skin = {skin}
 [[fluid]]
 min = [0.0, 0.0, 0.0]
 max = [0.05, 0.06, 0.08]
@@ -47,10 +48,12 @@ def sphdem(*args):
 
 
 def test_killed_run_resumes_to_the_same_result(tmp_path):
-    for integrator in ("symplectic", "verlet"):
-        case = tmp_path / f"{integrator}.toml"
-        case.write_text(CASE.format(integrator=integrator))
-        full, cut = tmp_path / f"full_{integrator}", tmp_path / f"cut_{integrator}"
+    # the skin variant re-sorts only now and then: its checkpoint must carry the cells' positions
+    for integrator, skin in (("symplectic", 0.0), ("verlet", 0.0), ("symplectic", 0.1)):
+        name = f"{integrator}_{skin:g}"
+        case = tmp_path / f"{name}.toml"
+        case.write_text(CASE.format(integrator=integrator, skin=skin))
+        full, cut = tmp_path / f"full_{name}", tmp_path / f"cut_{name}"
         subprocess.run(sphdem("run", str(case), "--device", "cpu", "--out", str(full)), check=True,
                        capture_output=True, timeout=600)
 
@@ -77,6 +80,6 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
             attrs_b, blocks_b = read_frame(b)
             assert attrs_a["time"] == attrs_b["time"]
             for field in ("position", "velocity", "density", "id"):
-                assert np.array_equal(blocks_a["fluid"][field], blocks_b["fluid"][field]), (integrator, a.name, field)
+                assert np.array_equal(blocks_a["fluid"][field], blocks_b["fluid"][field]), (name, a.name, field)
         assert (full / "probes.csv").read_text() == (cut / "probes.csv").read_text()
         assert "frame_000005.h5" in (cut / "frames.xdmf").read_text()
