@@ -28,10 +28,10 @@ def add_arguments(parser):
     parser.add_argument("--device", default=None, help="Warp device (default: cuda if available)")
     parser.add_argument("--sizes", default="1M,4M", help=f"comma list of {', '.join(SIZES)} or dp values in m")
     parser.add_argument("--steps", type=int, default=50, help="timed steps per configuration")
-    parser.add_argument("--reach", default="1,2", help="cells per support to compare (comma list)")
+    parser.add_argument("--reach", default="2,3", help="cells per support to compare (comma list)")
     parser.add_argument("--integrator", default="symplectic", help="symplectic, verlet or both (comma list)")
     parser.add_argument("--graph", default="off,on", help="CUDA graph capture of the timed steps: off, on")
-    parser.add_argument("--sort-skin", default="0", help="[sph].sort_skin values to compare, in dp (comma list; "
+    parser.add_argument("--sort-skin", default="0,0.1", help="[sph].sort_skin values to compare, in dp (comma list; "
                         "0 = re-sort every step; > 0 re-sorts when a particle may leave the skin and at least "
                         "every sort_interval_max = 10 steps, as GPUSPH rebuilds its list)")
 
