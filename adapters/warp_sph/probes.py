@@ -56,6 +56,8 @@ class Probes:
         # The cell list is the one sorted at the start of the last step: particles have moved by
         # one step since, a negligible change of the set within the support. Not re-sorting keeps
         # the run's particle order, and so its round-off, independent of the probe schedule.
+        # With a sort skin the cells may be older but the search reaches h + skin; only a particle
+        # moved by a pump or a periodic wrap in the last step is missed, until the next sort.
         s.pack()
         if self.n_points:
             wp.launch(kp.interpolate_at_points, dim=self.n_points,
