@@ -22,6 +22,7 @@ from sphdem.adapters.dem_engine import DemEngine
 from sphdem.adapters.warp_sph.grid import CellList, make_grid
 from sphdem.errors import CaseError
 
+from . import kernels_at_spheres as ks
 from . import kernels_coupling as kc
 from .laws import coupling_kernel
 
@@ -123,7 +124,12 @@ class Coupler:
         self.solid = wp.zeros(sph.n, dtype=float, device=d)
         self.smooth = c.porosity_smoothing == "shepard"
         self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
-        self.drag_kernel = kc.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
+        self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
+        # per-row partial sums of the sphere-side gathers (kernels_at_spheres)
+        self.rows = (2 * self.reach + 1) ** 2
+        self.part4 = wp.zeros((n, self.rows), dtype=wp.vec4, device=d)
+        self.part_rho = wp.zeros((n, self.rows), dtype=float, device=d)
+        self.part3 = wp.zeros((n, self.rows), dtype=wp.vec3, device=d)
         rows = mirror_planes(case.dem, periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
@@ -193,10 +199,13 @@ class Coupler:
                       inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min, self.planes,
                               self.n_planes],
                       outputs=[self.eps_p], device=self.device)
+            wp.launch(ks.fluid_rows, dim=(self.n_dem, self.rows),
+                      inputs=[self.dx4, self.dmodel, s["x"], s["v"], s["rho"], s["eps"], s["kind"], sph.cells.offsets,
+                              sph.grid, self.reach, self.ck, self.mass],
+                      outputs=[self.part4, self.part_rho], device=self.device)
             wp.launch(self.drag_kernel, dim=self.n_dem,
-                      inputs=[self.dx4, self.dvel, self.drad, self.dvol, self.dmodel, self.eps_p, s["x"], s["v"],
-                              s["rho"], s["eps"], s["kind"], sph.cells.offsets, sph.grid, self.reach, self.ck,
-                              self.mass, self.mu],
+                      inputs=[self.part4, self.part_rho, self.rows, self.dvel, self.drad, self.dvol, self.dmodel,
+                              self.eps_p, self.mu],
                       outputs=[self.fd, self.norm, self.vf, self.rhof], device=self.device)
             wp.launch(kc.drag_reaction, dim=sph.n,
                       inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near,
@@ -215,11 +224,13 @@ class Coupler:
         # (positions, porosity, solid) is fixed within a step: one gather after the last pass
         if sph.porous and k == sph.passes - 1:
             acc = sph.acc_pressure
-            wp.launch(kc.pressure_share, dim=self.n_dem,
+            wp.launch(ks.pressure_rows, dim=(self.n_dem, self.rows),
                       inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, acc[0], acc[k],
-                              int(sph.passes), sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass, w,
+                              int(sph.passes), sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass,
                               self.planes, self.n_planes],
-                      outputs=[self.fp], device=self.device)
+                      outputs=[self.part3], device=self.device)
+            wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, self.rows, w], outputs=[self.fp],
+                      device=self.device)
         if self.n_pinned:
             wp.launch(kc.pinned_force, dim=sph.n, inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, w],
                       outputs=[self.fpin], device=self.device)

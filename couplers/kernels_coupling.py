@@ -1,4 +1,4 @@
-"""Warp kernels of the SPH-DEM coupling: porosity, fluid averages, drag, pressure share, pinning.
+"""Warp kernels of the SPH-DEM coupling: porosity, drag reaction, pinning (sphere-side sums: kernels_at_spheres).
 
 DEM arrays named ``d*`` are in the coupler's cell-sorted DEM order (``dperm`` maps back to
 DEM rows); SPH arrays are in the solver's sorted order. Every sum is a gather by one
@@ -13,7 +13,7 @@ from sphdem.adapters.warp_sph.cells import (Grid, cell_coord, cell_fraction, lin
 from sphdem.adapters.warp_sph.constants import FLUID, PINNED
 from sphdem.adapters.warp_sph.laws import KernelConstants, kernel_value
 
-from .laws import CouplingKernel, coupling_weight, di_felice_beta, drag_force, porosity_from_solid, tsuji_beta
+from .laws import CouplingKernel, coupling_weight, porosity_from_solid
 
 wp.set_module_options({"enable_backward": False})
 
@@ -120,75 +120,6 @@ def dem_porosity(dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32
     eps_p[p] = porosity_from_solid(s, eps_min)
 
 
-_FLUID_AT_DEM = {}
-
-
-def fluid_at_dem_kernel(drag: str):
-    """Fluid averages at each permeable sphere and its drag, for the drag law named ``drag``."""
-    if drag not in _FLUID_AT_DEM:
-        _FLUID_AT_DEM[drag] = _build_fluid_at_dem(drag)
-    return _FLUID_AT_DEM[drag]
-
-
-def _build_fluid_at_dem(drag: str):
-    tsuji = drag == "tsuji"
-    di_felice = drag == "di_felice"
-
-    @wp.kernel(module="unique")
-    def fluid_at_dem(dx4: wp.array(dtype=wp.vec4), dvel: wp.array(dtype=wp.vec3), drad: wp.array(dtype=float),
-                     dvol: wp.array(dtype=float), dmodel: wp.array(dtype=wp.int32), eps_p: wp.array(dtype=float),
-                     x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float),
-                     eps: wp.array(dtype=float), kind: wp.array(dtype=wp.int32), offsets: wp.array(dtype=wp.int32),
-                     g: Grid, reach: int, ck: CouplingKernel, mass: float, mu: float,
-                     fd: wp.array(dtype=wp.vec3), norm: wp.array(dtype=float), vf: wp.array(dtype=wp.vec3),
-                     rhof: wp.array(dtype=float)):
-        # Shepard averages of fluid velocity and intrinsic density around sphere p, and the drag
-        # F_d = wet eps V beta (v_f - v_p), wet = min(1, sum_a V_a W / eps_p) for partly dry spheres
-        p = wp.tid()
-        fd[p] = wp.vec3(0.0, 0.0, 0.0)
-        norm[p] = 0.0
-        vf[p] = wp.vec3(0.0, 0.0, 0.0)
-        rhof[p] = 0.0
-        if dmodel[p] != PERMEABLE:
-            return
-        q = dx4[p]
-        xp = wp.vec3(q[0], q[1], q[2])
-        cc = cell_coord(g, xp)
-        f = cell_fraction(g, xp, cc)
-        n = float(0.0)
-        vs = wp.vec3(0.0, 0.0, 0.0)
-        rs = float(0.0)
-        for dz in range(-reach, reach + 1):
-            for dy in range(-reach, reach + 1):
-                for piece in range(2):
-                    rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
-                    for a in range(rng[0], rng[1]):
-                        if kind[a] == FLUID:
-                            d = separation(g, x[a], xp)
-                            w = (mass / rho[a]) * coupling_weight(ck, wp.dot(d, d))
-                            n += w
-                            vs += w * v[a]
-                            rs += w * rho[a] / eps[a]
-        if n <= 0.0:
-            return
-        v_f = vs / n
-        rho_f = rs / n
-        e = eps_p[p]
-        dv = wp.length(v_f - dvel[p])
-        beta = float(0.0)
-        if wp.static(tsuji):
-            beta = tsuji_beta(e, drad[p], mu, rho_f, dv)
-        if wp.static(di_felice):
-            beta = di_felice_beta(e, drad[p], mu, rho_f, dv)
-        wet = wp.min(1.0, n / e)
-        fd[p] = wet * drag_force(beta, e, dvol[p], v_f, dvel[p])
-        norm[p] = n
-        vf[p] = v_f
-        rhof[p] = rho_f
-
-    return fluid_at_dem
-
-
 @wp.kernel
 def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                   dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
@@ -214,57 +145,6 @@ def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: 
                         d = separation(dgrid, xa, wp.vec3(q[0], q[1], q[2]))
                         s += fd[p] * (va * coupling_weight(ck, wp.dot(d, d)) / norm[p])
     ext[i] = -s / mass
-
-
-@wp.func
-def pressure_share_sum(xp: wp.vec3, vp: float, x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32),
-                       eps: wp.array(dtype=float), solid: wp.array(dtype=float), acc_0: wp.array(dtype=wp.vec3),
-                       acc_1: wp.array(dtype=wp.vec3), passes: int, offsets: wp.array(dtype=wp.int32), g: Grid,
-                       reach: int, ck: CouplingKernel, mass: float):
-    """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid particles around xp (N).
-
-    g_a (m/s^2) is the pressure acceleration of pass 0, plus that of pass 1 when ``passes`` is 2.
-    """
-    cc = cell_coord(g, xp)
-    f = cell_fraction(g, xp, cc)
-    s = wp.vec3(0.0, 0.0, 0.0)
-    for dz in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            for piece in range(2):
-                rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
-                for a in range(rng[0], rng[1]):
-                    if kind[a] == FLUID and solid[a] > 0.0:
-                        d = separation(g, x[a], xp)
-                        w = vp * coupling_weight(ck, wp.dot(d, d)) / solid[a]
-                        g_a = acc_0[a]
-                        if passes == 2:
-                            g_a = g_a + acc_1[a]
-                        s += ((1.0 - eps[a]) * mass * w) * g_a
-    return s
-
-
-@wp.kernel
-def pressure_share(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
-                   kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
-                   acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int,
-                   offsets: wp.array(dtype=wp.int32), g: Grid, reach: int, ck: CouplingKernel, mass: float,
-                   weight: float, planes: wp.array(dtype=wp.vec4), n_planes: int, fp: wp.array(dtype=wp.vec3)):
-    # the (1 - eps_a) share of each fluid particle's pressure force (of every pass), handed to the spheres around
-    # it (and to their wall images, which stand for them) in proportion to V_p W / S_a, so the
-    # spheres together receive exactly sum_a (1 - eps_a) m g_a: -V_p grad p averaged around p
-    p = wp.tid()
-    if dmodel[p] != PERMEABLE:
-        return
-    q = dx4[p]
-    xp = wp.vec3(q[0], q[1], q[2])
-    s = pressure_share_sum(xp, q[3], x, kind, eps, solid, acc_0, acc_1, passes, offsets, g, reach, ck, mass)
-    for m in range(n_planes):
-        pl = planes[m]
-        gap = wp.dot(wp.vec3(pl[0], pl[1], pl[2]), xp) - pl[3]
-        if gap >= 0.0 and gap < ck.h:
-            s += pressure_share_sum(mirror(xp, pl), q[3], x, kind, eps, solid, acc_0, acc_1, passes, offsets, g,
-                                    reach, ck, mass)
-    fp[p] = fp[p] + weight * s
 
 
 @wp.kernel
