@@ -149,11 +149,14 @@ class Coupler:
         if self.n_dem == 0:
             return
         self.dcells.build(self.dem_x, self.n_dem)
-        wp.launch(kc.dilate_occupancy, dim=self.dcells.ncells, inputs=[self.dcells.offsets, self.dgrid],
-                  outputs=[self.near], device=self.device)
         wp.launch(kc.gather_dem, dim=self.n_dem,
                   inputs=[self.dem_x, self.dem_v, self.radius, self.volume, self.model, self.dcells.perm],
                   outputs=[self.dx4, self.dvel, self.drad, self.dvol, self.dmodel], device=self.device)
+        # one thread per sphere marks the cells around it: a kernel over all cells reading their
+        # 125 neighbours cost 0.33 ms at 2 M cells on the H100, more than the sums it saves
+        self.near.zero_()
+        wp.launch(kc.mark_near, dim=self.n_dem, inputs=[self.dx4, self.dgrid], outputs=[self.near],
+                  device=self.device)
 
     def initialise_density(self) -> None:
         """Turn the initial intrinsic densities into the superficial eps rho the fluid carries."""

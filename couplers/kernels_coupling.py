@@ -70,28 +70,24 @@ def solid_with_images(xa: wp.vec3, dx4: wp.array(dtype=wp.vec4), doffsets: wp.ar
 
 
 @wp.kernel
-def dilate_occupancy(doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32)):
-    # near[c] = 1 where a cell within DEM_REACH cells of c holds a sphere: a point farther from
-    # every sphere than that (>= the coupling support) skips its sums. Wall images need no
-    # cells of their own: a sphere within h of the image of x is within h of x itself.
-    c = wp.tid()
+def mark_near(dx4: wp.array(dtype=wp.vec4), dgrid: Grid, near: wp.array(dtype=wp.int32)):
+    # near[c] = 1 for every cell within DEM_REACH cells of sphere p's cell (zeroed before): a
+    # point farther from every sphere than that (>= the coupling support) skips its sums. Every
+    # writer writes 1, so the result does not depend on their order. Wall images need no cells
+    # of their own: a sphere within h of the image of x is within h of x itself.
+    p = wp.tid()
+    q = dx4[p]
+    c = cell_coord(dgrid, wp.vec3(q[0], q[1], q[2]))
     nx = dgrid.dims[0]
     ny = dgrid.dims[1]
-    cx = c % nx
-    cy = (c // nx) % ny
-    cz = c // (nx * ny)
-    hit = int(0)
     for dz in range(-DEM_REACH, DEM_REACH + 1):
-        z = wrap_or_skip(cz + dz, dgrid.dims[2], dgrid.periodic[2])
+        z = wrap_or_skip(c[2] + dz, dgrid.dims[2], dgrid.periodic[2])
         for dy in range(-DEM_REACH, DEM_REACH + 1):
-            y = wrap_or_skip(cy + dy, ny, dgrid.periodic[1])
+            y = wrap_or_skip(c[1] + dy, ny, dgrid.periodic[1])
             for dx in range(-DEM_REACH, DEM_REACH + 1):
-                xx = wrap_or_skip(cx + dx, nx, dgrid.periodic[0])
+                xx = wrap_or_skip(c[0] + dx, nx, dgrid.periodic[0])
                 if z >= 0 and y >= 0 and xx >= 0:
-                    lc = xx + nx * (y + ny * z)
-                    if doffsets[lc + 1] > doffsets[lc]:
-                        hit = 1
-    near[c] = hit
+                    near[xx + nx * (y + ny * z)] = 1
 
 
 @wp.kernel
