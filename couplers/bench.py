@@ -84,7 +84,7 @@ def main(args) -> int:
     device = args.device or default_device()
     print(f"sphdem bench coupled on {device} ({wp.get_device(device).name}), warp {wp.config.version}")
     print(f"{'engine':>9} {'SPH':>9} {'DEM':>7} {'SPH alone':>10} {'coupled':>9} {'added':>7} "
-          f"{'coupler':>8} {'DEM step':>9}   (ms per SPH step)")
+          f"{'coupler':>8} {'exchange':>9} {'DEM step':>9}   (ms per SPH step)")
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
         for engine in args.engine.split(","):
@@ -103,7 +103,8 @@ def main(args) -> int:
             try:
                 t = split_times(sim, device, args.steps, args.steps)
                 print(f"{engine:>9} {n_sph:>9d} {sim.dem.n:>7d} {t_alone:>10.3f} {t['step']:>9.3f} "
-                      f"{100 * (t['step'] / t_alone - 1):>6.1f}% {t['coupler']:>8.3f} {t['dem']:>9.3f}", flush=True)
+                      f"{100 * (t['step'] / t_alone - 1):>6.1f}% {t['coupler']:>8.3f} {t['exchange']:>9.3f} "
+                      f"{t['dem']:>9.3f}", flush=True)
             finally:
                 sim.close()
     finally:
