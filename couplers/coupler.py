@@ -125,8 +125,8 @@ class Coupler:
         self.smooth = c.porosity_smoothing == "shepard"
         self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
         self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
-        # per-row partial sums of the sphere-side gathers (kernels_at_spheres)
-        self.rows = (2 * self.reach + 1) ** 2
+        # partial sums of the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU
+        self.rows = (2 * self.reach + 1) ** 2 if d.is_cuda else 1
         self.part4 = wp.zeros((n, self.rows), dtype=wp.vec4, device=d)
         self.part_rho = wp.zeros((n, self.rows), dtype=float, device=d)
         self.part3 = wp.zeros((n, self.rows), dtype=wp.vec3, device=d)
@@ -207,8 +207,8 @@ class Coupler:
                               sph.grid, self.reach, self.ck, self.mass],
                       outputs=[self.part4, self.part_rho], device=self.device)
             wp.launch(self.drag_kernel, dim=self.n_dem,
-                      inputs=[self.part4, self.part_rho, self.rows, self.dvel, self.drad, self.dvol, self.dmodel,
-                              self.eps_p, self.mu],
+                      inputs=[self.part4, self.part_rho, self.dvel, self.drad, self.dvol, self.dmodel, self.eps_p,
+                              self.mu],
                       outputs=[self.fd, self.norm, self.vf, self.rhof], device=self.device)
             wp.launch(kc.drag_reaction, dim=sph.n,
                       inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near,
@@ -232,7 +232,7 @@ class Coupler:
                               int(sph.passes), sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass,
                               self.planes, self.n_planes],
                       outputs=[self.part3], device=self.device)
-            wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, self.rows, w], outputs=[self.fp],
+            wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, w], outputs=[self.fp],
                       device=self.device)
         if self.n_pinned:
             wp.launch(kc.pinned_force, dim=sph.n, inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, w],

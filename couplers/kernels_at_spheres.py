@@ -3,9 +3,11 @@
 There are far fewer spheres than fluid particles (47 k against 1 M in ``bench coupled``), and
 each sphere sums over tens to thousands of fluid particles: one thread per sphere would leave
 most of a GPU idle, each thread waiting on its own chain of loads. So each sum is split by
-cell row: thread (p, r) sums row r of the (2 reach + 1)^2 SPH cell rows around sphere p into
-part[p, r], and a second kernel adds a sphere's rows in a fixed order (deterministic, no
-atomics). SPH arrays are in the solver's sorted order, sphere arrays in the coupler's.
+cell row: thread (p, t) of T threads per sphere sums rows t, t + T, ... of the (2 reach + 1)^2
+SPH cell rows around sphere p into part[p, t], and a second kernel adds a sphere's T parts in
+a fixed order (deterministic, no atomics). T is one per row on a GPU and 1 on the CPU, where
+a thread per row would only repeat the per-sphere set-up. SPH arrays are in the solver's
+sorted order, sphere arrays in the coupler's.
 """
 import warp as wp
 
@@ -23,10 +25,10 @@ def fluid_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x
                v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), eps: wp.array(dtype=float),
                kind: wp.array(dtype=wp.int32), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
                ck: CouplingKernel, mass: float, part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float)):
-    # row r around sphere p: (sum V_a W, sum V_a W v_a) and sum V_a W rho_a / eps_a (intrinsic density)
-    p, r = wp.tid()
-    part[p, r] = wp.vec4(0.0, 0.0, 0.0, 0.0)
-    part_rho[p, r] = 0.0
+    # rows t, t + T, ... around sphere p: (sum V_a W, sum V_a W v_a) and sum V_a W rho_a / eps_a
+    p, t = wp.tid()
+    part[p, t] = wp.vec4(0.0, 0.0, 0.0, 0.0)
+    part_rho[p, t] = 0.0
     if dmodel[p] != PERMEABLE:
         return
     q = dx4[p]
@@ -34,22 +36,23 @@ def fluid_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x
     cc = cell_coord(g, xp)
     f = cell_fraction(g, xp, cc)
     side = 2 * reach + 1
-    dy = r % side - reach
-    dz = r // side - reach
     n = float(0.0)
     vs = wp.vec3(0.0, 0.0, 0.0)
     rs = float(0.0)
-    for piece in range(2):
-        rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
-        for a in range(rng[0], rng[1]):
-            if kind[a] == FLUID:
-                d = separation(g, x[a], xp)
-                w = (mass / rho[a]) * coupling_weight(ck, wp.dot(d, d))
-                n += w
-                vs += w * v[a]
-                rs += w * rho[a] / eps[a]
-    part[p, r] = wp.vec4(n, vs[0], vs[1], vs[2])
-    part_rho[p, r] = rs
+    for r in range(t, side * side, part.shape[1]):
+        dy = r % side - reach
+        dz = r // side - reach
+        for piece in range(2):
+            rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
+            for a in range(rng[0], rng[1]):
+                if kind[a] == FLUID:
+                    d = separation(g, x[a], xp)
+                    w = (mass / rho[a]) * coupling_weight(ck, wp.dot(d, d))
+                    n += w
+                    vs += w * v[a]
+                    rs += w * rho[a] / eps[a]
+    part[p, t] = wp.vec4(n, vs[0], vs[1], vs[2])
+    part_rho[p, t] = rs
 
 
 _DRAG = {}
@@ -67,7 +70,7 @@ def _build_drag(drag: str):
     di_felice = drag == "di_felice"
 
     @wp.kernel(module="unique")
-    def fluid_at_dem(part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float), rows: int,
+    def fluid_at_dem(part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float),
                      dvel: wp.array(dtype=wp.vec3), drad: wp.array(dtype=float), dvol: wp.array(dtype=float),
                      dmodel: wp.array(dtype=wp.int32), eps_p: wp.array(dtype=float), mu: float,
                      fd: wp.array(dtype=wp.vec3), norm: wp.array(dtype=float), vf: wp.array(dtype=wp.vec3),
@@ -82,9 +85,9 @@ def _build_drag(drag: str):
             return
         s = wp.vec4(0.0, 0.0, 0.0, 0.0)
         rs = float(0.0)
-        for r in range(rows):
-            s += part[p, r]
-            rs += part_rho[p, r]
+        for t in range(part.shape[1]):
+            s += part[p, t]
+            rs += part_rho[p, t]
         n = s[0]
         if n <= 0.0:
             return
@@ -107,27 +110,31 @@ def _build_drag(drag: str):
 
 
 @wp.func
-def pressure_row(xp: wp.vec3, vp: float, dy: int, dz: int, x: wp.array(dtype=wp.vec3),
-                 kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
-                 acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int,
-                 offsets: wp.array(dtype=wp.int32), g: Grid, reach: int, ck: CouplingKernel, mass: float):
-    """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid of one cell row around xp (N).
+def pressure_rows_sum(xp: wp.vec3, vp: float, t: int, stride: int, x: wp.array(dtype=wp.vec3),
+                      kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
+                      acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int,
+                      offsets: wp.array(dtype=wp.int32), g: Grid, reach: int, ck: CouplingKernel, mass: float):
+    """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid of cell rows t, t + stride, ... around xp (N).
 
     g_a (m/s^2) is the pressure acceleration of pass 0, plus that of pass 1 when ``passes`` is 2.
     """
     cc = cell_coord(g, xp)
     f = cell_fraction(g, xp, cc)
+    side = 2 * reach + 1
     s = wp.vec3(0.0, 0.0, 0.0)
-    for piece in range(2):
-        rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
-        for a in range(rng[0], rng[1]):
-            if kind[a] == FLUID and solid[a] > 0.0:
-                d = separation(g, x[a], xp)
-                w = vp * coupling_weight(ck, wp.dot(d, d)) / solid[a]
-                g_a = acc_0[a]
-                if passes == 2:
-                    g_a = g_a + acc_1[a]
-                s += ((1.0 - eps[a]) * mass * w) * g_a
+    for r in range(t, side * side, stride):
+        dy = r % side - reach
+        dz = r // side - reach
+        for piece in range(2):
+            rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
+            for a in range(rng[0], rng[1]):
+                if kind[a] == FLUID and solid[a] > 0.0:
+                    d = separation(g, x[a], xp)
+                    w = vp * coupling_weight(ck, wp.dot(d, d)) / solid[a]
+                    g_a = acc_0[a]
+                    if passes == 2:
+                        g_a = g_a + acc_1[a]
+                    s += ((1.0 - eps[a]) * mass * w) * g_a
     return s
 
 
@@ -139,30 +146,28 @@ def pressure_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32)
                   planes: wp.array(dtype=wp.vec4), n_planes: int, part: wp.array2d(dtype=wp.vec3)):
     # the (1 - eps_a) share of each fluid particle's pressure force (of every pass), handed to the
     # spheres around it (and to their wall images, which stand for them) in proportion to
-    # V_p W / S_a, so the spheres together receive exactly sum_a (1 - eps_a) m g_a: row r of sphere p
-    p, r = wp.tid()
-    part[p, r] = wp.vec3(0.0, 0.0, 0.0)
+    # V_p W / S_a, so the spheres together receive exactly sum_a (1 - eps_a) m g_a: part t of sphere p
+    p, t = wp.tid()
+    part[p, t] = wp.vec3(0.0, 0.0, 0.0)
     if dmodel[p] != PERMEABLE:
         return
     q = dx4[p]
     xp = wp.vec3(q[0], q[1], q[2])
-    side = 2 * reach + 1
-    dy = r % side - reach
-    dz = r // side - reach
-    s = pressure_row(xp, q[3], dy, dz, x, kind, eps, solid, acc_0, acc_1, passes, offsets, g, reach, ck, mass)
+    T = part.shape[1]
+    s = pressure_rows_sum(xp, q[3], t, T, x, kind, eps, solid, acc_0, acc_1, passes, offsets, g, reach, ck, mass)
     for m in range(n_planes):
         pl = planes[m]
         gap = wp.dot(wp.vec3(pl[0], pl[1], pl[2]), xp) - pl[3]
         if gap >= 0.0 and gap < ck.h:
-            s += pressure_row(mirror(xp, pl), q[3], dy, dz, x, kind, eps, solid, acc_0, acc_1, passes, offsets, g,
-                              reach, ck, mass)
-    part[p, r] = s
+            s += pressure_rows_sum(mirror(xp, pl), q[3], t, T, x, kind, eps, solid, acc_0, acc_1, passes, offsets,
+                                   g, reach, ck, mass)
+    part[p, t] = s
 
 
 @wp.kernel
-def pressure_share(part: wp.array2d(dtype=wp.vec3), rows: int, weight: float, fp: wp.array(dtype=wp.vec3)):
+def pressure_share(part: wp.array2d(dtype=wp.vec3), weight: float, fp: wp.array(dtype=wp.vec3)):
     p = wp.tid()
     s = wp.vec3(0.0, 0.0, 0.0)
-    for r in range(rows):
-        s += part[p, r]
+    for t in range(part.shape[1]):
+        s += part[p, t]
     fp[p] = fp[p] + weight * s
