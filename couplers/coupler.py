@@ -96,7 +96,7 @@ class Coupler:
                                 f"three coupling supports ({3 * c.support:g} m)")
         self.dgrid = make_grid(lo, hi, c.support, int(kc.DEM_REACH), periodic)
         self.dcells = CellList(self.dgrid, max(1, self.n_dem), d)
-        self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within a cell of a sphere
+        self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within DEM_REACH cells of a sphere
         edge = min(float(sph.grid.cell[k]) for k in range(3))
         self.reach = int(math.ceil((c.support + float(sph.grid.skin)) / edge - 1e-9))
         for k, axis in enumerate("xyz"):
@@ -126,10 +126,10 @@ class Coupler:
         self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
         self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
         # partial sums of the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU
-        self.rows = (2 * self.reach + 1) ** 2 if d.is_cuda else 1
-        self.part4 = wp.zeros((n, self.rows), dtype=wp.vec4, device=d)
-        self.part_rho = wp.zeros((n, self.rows), dtype=float, device=d)
-        self.part3 = wp.zeros((n, self.rows), dtype=wp.vec3, device=d)
+        self.threads_per_sphere = (2 * self.reach + 1) ** 2 if d.is_cuda else 1
+        self.part4 = wp.zeros((n, self.threads_per_sphere), dtype=wp.vec4, device=d)
+        self.part_rho = wp.zeros((n, self.threads_per_sphere), dtype=float, device=d)
+        self.part3 = wp.zeros((n, self.threads_per_sphere), dtype=wp.vec3, device=d)
         rows = mirror_planes(case.dem, periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
@@ -202,7 +202,7 @@ class Coupler:
                       inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min, self.planes,
                               self.n_planes],
                       outputs=[self.eps_p], device=self.device)
-            wp.launch(ks.fluid_rows, dim=(self.n_dem, self.rows),
+            wp.launch(ks.fluid_rows, dim=(self.n_dem, self.threads_per_sphere),
                       inputs=[self.dx4, self.dmodel, s["x"], s["v"], s["rho"], s["eps"], s["kind"], sph.cells.offsets,
                               sph.grid, self.reach, self.ck, self.mass],
                       outputs=[self.part4, self.part_rho], device=self.device)
@@ -227,7 +227,7 @@ class Coupler:
         # (positions, porosity, solid) is fixed within a step: one gather after the last pass
         if sph.porous and k == sph.passes - 1:
             acc = sph.acc_pressure
-            wp.launch(ks.pressure_rows, dim=(self.n_dem, self.rows),
+            wp.launch(ks.pressure_rows, dim=(self.n_dem, self.threads_per_sphere),
                       inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, acc[0], acc[k],
                               int(sph.passes), sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass,
                               self.planes, self.n_planes],

@@ -146,26 +146,23 @@ class SphSolver:
 
     # ---- one step ------------------------------------------------------------------------------
 
-    def sort(self) -> None:
-        """Re-sort all state arrays by cell (stable radix sort: deterministic)."""
-        self.cells.build(self.state["x"], self.n)
-        perm = self.cells.perm
-        for k in self.state:
-            wp.launch(kg.gather, dim=self.n, inputs=[self.state[k], perm], outputs=[self._spare[k]],
-                      device=self.device)
-            self.state[k], self._spare[k] = self._spare[k], self.state[k]
-        if self.skin > 0:
-            self._sorted_now()
+    def sort(self, in_place: bool = False) -> None:
+        """Re-sort all state arrays by cell (stable radix sort: deterministic).
 
-    def _resort_in_place(self) -> None:
-        """Re-sort into the same buffers (a step recorded in a CUDA graph keeps its arrays)."""
+        ``in_place`` copies the sorted arrays back into the same buffers instead of swapping
+        them, so a step recorded in a CUDA graph (where the sort is conditional) keeps its arrays.
+        """
         d = self.device
         self.cells.build(self.state["x"], self.n)
         for k in self.state:
             wp.launch(kg.gather, dim=self.n, inputs=[self.state[k], self.cells.perm], outputs=[self._spare[k]],
                       device=d)
-            wp.launch(kg.assign, dim=self.n, inputs=[self._spare[k]], outputs=[self.state[k]], device=d)
-        self._sorted_now()
+            if in_place:
+                wp.launch(kg.assign, dim=self.n, inputs=[self._spare[k]], outputs=[self.state[k]], device=d)
+            else:
+                self.state[k], self._spare[k] = self._spare[k], self.state[k]
+        if self.skin > 0:
+            self._sorted_now()
 
     def _sorted_now(self) -> None:
         wp.launch(kg.assign, dim=self.n, inputs=[self.state["x"]], outputs=[self.x_sorted], device=self.device)
@@ -181,7 +178,7 @@ class SphSolver:
                   inputs=[s["x"], self.x_sorted, s["v"], self.dt_d, self.skin, self.since_sort,
                           self.case.sph.sort_interval_max],
                   outputs=[self.sort_due], device=self.device)
-        wp.capture_if(self.sort_due, on_true=self._resort_in_place)
+        wp.capture_if(self.sort_due, on_true=self.sort, in_place=True)
         wp.launch(kg.count_step, dim=1, inputs=[self.since_sort], device=self.device)
 
     def interact(self, want_stats: bool, pass_index: int = 0) -> None:

@@ -18,11 +18,11 @@ def forces_after_a_step(tmp_path: Path, threads_per_sphere: int) -> tuple[np.nda
     try:
         c = sim.coupler
         if threads_per_sphere > 1:  # as on a GPU: a thread per cell row
-            c.rows = (2 * c.reach + 1) ** 2
+            c.threads_per_sphere = (2 * c.reach + 1) ** 2
             n = max(1, c.n_dem)
-            c.part4 = wp.zeros((n, c.rows), dtype=wp.vec4, device="cpu")
-            c.part_rho = wp.zeros((n, c.rows), dtype=float, device="cpu")
-            c.part3 = wp.zeros((n, c.rows), dtype=wp.vec3, device="cpu")
+            c.part4 = wp.zeros((n, c.threads_per_sphere), dtype=wp.vec4, device="cpu")
+            c.part_rho = wp.zeros((n, c.threads_per_sphere), dtype=float, device="cpu")
+            c.part3 = wp.zeros((n, c.threads_per_sphere), dtype=wp.vec3, device="cpu")
         sim.solver.until_d.fill_(1.0e30)
         sim.solver.step()
         return c.fd.numpy()[: c.n_dem].copy(), c.fp.numpy()[: c.n_dem].copy()

@@ -3,41 +3,22 @@ import numpy as np
 
 from sphdem.adapters.warp_sph.solver import SphSolver
 from sphdem.case import loads
+from test_resume import CASE  # tests are collected as top-level modules
 
-CASE = """
-[domain]
-min = [-0.02, 0.0, -0.02]
-max = [0.2, 0.06, 0.12]
-periodic = ["y"]
-[sph]
-dp = 0.006
-artificial_viscosity = 0.02
-sort_skin = {skin}
-[[fluid]]
-min = [0.0, 0.0, 0.0]
-max = [0.05, 0.06, 0.08]
-[[walls]]
-type = "tank"
-min = [0.0, 0.0, 0.0]
-max = [0.18, 0.06, 0.1]
-open = ["+z", "-y", "+y"]
-[run]
-end_time = 0.05
-"""
 
 
 def test_skin_sorts_seldom_and_changes_only_the_summation_order(device, tmp_path):
     runs = {}
     for skin in (0.0, 0.1):
-        s = SphSolver(loads(CASE.format(skin=skin), str(tmp_path / "c.toml")), device)
+        s = SphSolver(loads(CASE.format(integrator="symplectic", skin=skin), str(tmp_path / "c.toml")), device)
         sorts = [0]
-        in_place = s._resort_in_place
+        sort = s.sort
 
-        def counted():
-            sorts[0] += 1
-            in_place()
+        def counted(in_place=False):
+            sorts[0] += in_place  # the conditional re-sorts of the steps
+            sort(in_place)
 
-        s._resort_in_place = counted
+        s.sort = counted
         s.advance(0.05)
         runs[skin] = (s.host_arrays(), s.steps, sorts[0])
     (a, steps, _), (b, steps_skin, sorts) = runs[0.0], runs[0.1]
