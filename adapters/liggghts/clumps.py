@@ -75,6 +75,11 @@ def clump_classes(particles, spec):
     return list(classes.values())
 
 
+def largest_extent(classes) -> float:
+    """The largest distance from a clump's centre of mass to its surface over all classes, m."""
+    return max(float(np.max(np.linalg.norm(c["offsets"], axis=1) + c["radii"])) for c in classes)
+
+
 def template_commands(classes, atom_type_of_class: list[int], region: str, n_loose: int) -> list[str]:
     """Commands that insert every stone once (random place, template orientation, at rest).
 
@@ -95,6 +100,6 @@ def template_commands(classes, atom_type_of_class: list[int], region: str, n_loo
     for c, cls in enumerate(classes):
         target += len(cls["stones"])
         cmds.append(f"fix sphdem_ins{c} all insert/pack seed {seeds[3 * c + 2]} distributiontemplate sphdem_pd{c} "
-                    f"insert_every once overlapcheck no orientation template all_in no vel constant 0 0 0 "
+                    f"insert_every once overlapcheck no orientation template all_in yes vel constant 0 0 0 "
                     f"particles_in_region {target} region {region}")
     return cmds

@@ -159,12 +159,12 @@ def _header(ranks: int, lo, hi, periodic, positions=None) -> list[str]:
     return cmds + ([p] if p else [])
 
 
-def _physics(spec, types, lo, hi, particles, wall_type, base_dir, work_dir, gravity, step0, time0):
+def _physics(spec, types, lo, hi, periodic, particles, wall_type, base_dir, work_dir, gravity, step0, time0):
     dmax = 2.0 * float(particles.radius.max()) if particles.n else 0.1 * float(np.min(hi - lo))
     cmds = [f"neighbor {spec.liggghts.skin * dmax:.17g} bin", "neigh_modify delay 0"]
     cmds += property_commands(types, spec.materials)
     cmds += [f"pair_style gran {MODEL} absolute_damping on", "pair_coeff * *", f"timestep {spec.dt:.17g}"]
-    cmds += wall_commands(spec, wall_type, lo, hi, base_dir, work_dir, MODEL, step0, time0)
+    cmds += wall_commands(spec, wall_type, lo, hi, base_dir, work_dir, MODEL, step0, time0, periodic)
     g = float(np.linalg.norm(gravity))
     if g > 0.0:
         d = gravity / g
@@ -197,7 +197,7 @@ def build_deck(case, particles, work_dir: Path) -> Deck:
     else:  # an empty data file would make an atom style without ids
         items += [f"region sphdem_box block {lo[0]:.17g} {hi[0]:.17g} {lo[1]:.17g} {hi[1]:.17g} "
                   f"{lo[2]:.17g} {hi[2]:.17g} units box", f"create_box {len(types)} sphdem_box"]
-    items += _physics(spec, types, lo, hi, particles, wall_type, case.base_dir, work_dir, gravity_of(case),
+    items += _physics(spec, types, lo, hi, periodic, particles, wall_type, case.base_dir, work_dir, gravity_of(case),
                       step0, 0.0)
     loose_types = sorted({int(row_type[i]) for i in loose})
     if loose_types:
@@ -208,8 +208,14 @@ def build_deck(case, particles, work_dir: Path) -> Deck:
     if clump_rows.any():
         classes = clump_mod.clump_classes(particles, spec)
         ctype = [int(row_type[c["stones"][0]["rows"][0]]) for c in classes]
-        items += [f"region sphdem_everywhere block {lo[0]:.17g} {hi[0]:.17g} {lo[1]:.17g} {hi[1]:.17g} "
-                  f"{lo[2]:.17g} {hi[2]:.17g} units box"]
+        # bodies are inserted whole (all_in) at random inside the box less their largest extent: a
+        # member outside a fixed boundary is lost with its body, and fix insert/pack counts only
+        # what lies in its region (measured: 6465 of 6488 clumps of the full overflow case without)
+        m = clump_mod.largest_extent(classes) * (1.0 + 1e-6)
+        if np.any(hi - lo <= 2 * m):
+            raise CaseError("dem.domain_max", f"the DEM box must be wider than two clump extents ({2 * m:g} m)")
+        items += [f"region sphdem_everywhere block {lo[0] + m:.17g} {hi[0] - m:.17g} {lo[1] + m:.17g} "
+                  f"{hi[1] - m:.17g} {lo[2] + m:.17g} {hi[2] - m:.17g} units box"]
         items += clump_mod.template_commands(classes, ctype, "sphdem_everywhere", len(loose))
         items += [f"timestep {INSERTION_DT:g}", "run 1"]
         items += [f"unfix sphdem_ins{c}" for c in range(len(classes))]
@@ -228,7 +234,7 @@ def build_restart_deck(case, particles, work_dir: Path, restart: Path, step0: in
         raise InputError("dem: LIGGGHTS-PUBLIC cannot restart multisphere clumps "
                          "('Multisphere restart is not available in your version')")
     items = _header(spec.liggghts.ranks, lo, hi, periodic, particles.position) + [f"read_restart {restart}"]
-    items += _physics(spec, types, lo, hi, particles, wall_type, case.base_dir, work_dir, gravity_of(case),
+    items += _physics(spec, types, lo, hi, periodic, particles, wall_type, case.base_dir, work_dir, gravity_of(case),
                       step0, time0)
     loose_types = sorted({int(t) for t in row_type})
     if loose_types:

@@ -142,8 +142,26 @@ def velocity_expression(table: list[list[float]], comp: int, time: str) -> str:
     return "+".join(terms)
 
 
+def drop_periodic_faces(tris: np.ndarray, lo, hi, periodic) -> np.ndarray:
+    """The triangles (n, 3, 3) less those lying in a periodic boundary plane of the box.
+
+    Across a periodic axis the planes at lo and hi are one plane: a body that spans the width (a
+    caisson in a periodic slice) has its two side faces there, which LIGGGHTS refuses as
+    duplicate elements, and they bound nothing a sphere can reach.
+    """
+    keep = np.ones(len(tris), dtype=bool)
+    for k, axis in enumerate("xyz"):
+        if axis not in periodic:
+            continue
+        tol = 1e-9 * (hi[k] - lo[k])
+        c = tris[:, :, k]
+        on = np.all(np.abs(c - lo[k]) <= tol, axis=1) | np.all(np.abs(c - hi[k]) <= tol, axis=1)
+        keep &= ~on
+    return tris[keep]
+
+
 def wall_commands(spec, wall_type: dict[int, int], lo, hi, base_dir: Path, work_dir: Path,
-                  model: str, step0: int, time0: float) -> list[str]:
+                  model: str, step0: int, time0: float, periodic=()) -> list[str]:
     """LIGGGHTS commands for every wall; meshes are written into ``work_dir``."""
     cmds: list[str] = []
     meshes: list[str] = []
@@ -169,6 +187,9 @@ def wall_commands(spec, wall_type: dict[int, int], lo, hi, base_dir: Path, work_
                 raise CaseError(f"{key}.open", "every face of the box is open: no wall left")
         else:
             tris = read_stl(base_dir / w.file, f"{key}.file") * w.scale + np.asarray(w.offset)
+        tris = drop_periodic_faces(tris, lo, hi, periodic)
+        if len(tris) == 0:
+            raise CaseError(key, "every face of this wall lies in a periodic boundary plane: no wall left")
         path = work_dir / f"wall{i}.stl"
         write_stl(path, tris, fid)
         mesh = f"sphdem_mesh{i}"

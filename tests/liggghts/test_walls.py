@@ -77,3 +77,19 @@ def test_wall_follows_its_velocity_history(tmp_path, no_leak):
     # the sphere rides on the floor: only its overlap changes (by m a / k, ~1e-5 m)
     assert ff["position"][0, 2] - x0 == pytest.approx(lift, abs=3e-5)
     assert ff["velocity"][0, 2] == pytest.approx(0.5, abs=0.01)
+
+
+def test_faces_in_a_periodic_boundary_plane_are_dropped():
+    # a caisson spanning a y-periodic slice: its faces at y = 0 and y = W are one plane there
+    # (LIGGGHTS refuses them as duplicate elements); the other faces stay
+    from sphdem.adapters.liggghts.walls import box_faces, drop_periodic_faces
+
+    lo, hi = np.array([0.0, 0.0, 0.0]), np.array([10.0, 2.0, 5.0])
+    tris = box_faces([4.0, 0.0, 0.0], [6.0, 2.0, 3.0], [])
+    kept = drop_periodic_faces(tris, lo, hi, ["y"])
+    assert len(tris) == 12 and len(kept) == 8
+    y = kept[:, :, 1]
+    assert not np.any(np.all(y == 0.0, axis=1) | np.all(y == 2.0, axis=1))
+    assert len(drop_periodic_faces(tris, lo, hi, [])) == 12
+    # a box inside the slice keeps all its faces
+    assert len(drop_periodic_faces(box_faces([4.0, 0.5, 0.0], [6.0, 1.5, 3.0], []), lo, hi, ["y"])) == 12
