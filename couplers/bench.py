@@ -31,10 +31,14 @@ def add_arguments(parser):
     parser.add_argument("--dp", type=float, default=0.0058, help="SPH spacing, m (5.8 mm ~ 1 M particles)")
     parser.add_argument("--spheres", type=int, default=50_000, help="DEM spheres in the bed (about)")
     parser.add_argument("--engine", default="warp_dem", help="warp_dem, liggghts or both (comma list)")
+    parser.add_argument("--exchange", default="1", help="SPH steps per exchange ([coupling].sph_steps_per_exchange), "
+                        "comma list")
+    parser.add_argument("--graph", default="off", help="CUDA graphs ([coupling].cuda_graph) for both the SPH step "
+                        "alone and the coupled steps: off, on, or off,on")
     parser.add_argument("--steps", type=int, default=20, help="timed steps")
 
 
-def bed_case(dp: float, n_spheres: int, engine: str):
+def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1):
     """The benchmark dam break with a lattice bed of ~n_spheres of diameter dp under its water column."""
     base = load(SPH_CASE)
     d = dp
@@ -45,35 +49,57 @@ def bed_case(dp: float, n_spheres: int, engine: str):
               materials=[DemMaterial(name="rock", density=2650.0, stiffness_normal=1.0e3)],
               spheres=[DemSpheres(group="bed", material="rock", radius=d / 2, arrangement="lattice",
                                   min=(0.0, 0.0, 0.0), max=(length, width, layers * d))])
-    coupling = Coupling(support=2.5 * d, porosity_min=0.3)
+    coupling = Coupling(support=2.5 * d, porosity_min=0.3, sph_steps_per_exchange=per_exchange)
     sph = dataclasses.replace(base.sph, dp=dp, dt=1.0e-5)
     return dataclasses.replace(base, sph=sph, dem=dem, coupling=coupling)
 
 
-def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int, warmup: int = 1) -> dict:
+def sph_alone(case, device: str, steps: int, graph: bool) -> tuple[float, int]:
+    """ms per step of the SPH solver alone on the same fluid, and its particle count."""
+    s = SphSolver(dataclasses.replace(case, dem=None, coupling=None), device)
+    s.until_d.fill_(1.0e30)
+    s.step()
+    step = s.step
+    if graph:
+        s.sort_in_place = True  # as in the coupled graph
+        with wp.ScopedCapture(device=device) as capture:
+            s.step()
+        step = lambda: wp.capture_launch(capture.graph)  # noqa: E731
+    return ms_per_call(device, step, steps), s.n
+
+
+def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int, graph: bool = False) -> dict:
     """ms per SPH step of a coupled simulation's step and of its parts, each timed on its own.
 
-    ``step``: the whole coupled step; ``coupler``: the coupler's kernels (before_forces and
-    after_pass of every pass); ``exchange``: forces to the engine and positions/velocities back,
-    ``dem``: the engine's DEM steps, both per SPH step (an exchange serves steps_per_exchange).
+    ``step``: the whole coupled step (one exchange interval divided by its SPH steps, replayed
+    as a CUDA graph with ``graph``); ``coupler``: the coupler's kernels (before_forces and
+    after_pass of every pass, over the steps of an interval); ``exchange``: forces to the engine
+    and positions/velocities back, ``dem``: the engine's DEM steps, both per SPH step (an
+    exchange serves steps_per_exchange).
     """
     s, c, dem = sim.solver, sim.coupler, sim.dem
+    per = c.steps_per_exchange
+    sim._graph_wanted = graph and wp.get_device(device).is_cuda and s.integrator == "symplectic"
     s.until_d.fill_(1.0e30)
-    for _ in range(warmup):
-        s.step()
-    total = ms_per_call(device, s.step, steps)
+    for _ in range(2):  # modules loaded; with graph, the second interval records it
+        sim.exchange_interval()
+    intervals = max(1, steps // per)
+    total = ms_per_call(device, sim.exchange_interval, intervals) / per
+    c.finish()
 
     def coupler_kernels():
-        c.before_forces()
-        for k in range(s.passes):
-            c.after_pass(k)
+        for k in range(per):
+            c._step_in_exchange = k
+            c.before_forces()
+            for p in range(s.passes):
+                c.after_pass(p)
+        c._step_in_exchange = 0
 
     def exchange():
         dem.set_external(c.force)
         c._fetch()
 
-    per = c.steps_per_exchange
-    return {"step": total, "coupler": ms_per_call(device, coupler_kernels, part_calls),
+    return {"step": total, "coupler": ms_per_call(device, coupler_kernels, max(1, part_calls // per)) / per,
             "exchange": ms_per_call(device, exchange, part_calls) / per,
             "dem": ms_per_call(device, lambda: (dem.step_begin(c.dem_steps), dem.step_end()), part_calls) / per}
 
@@ -83,30 +109,32 @@ def main(args) -> int:
 
     device = args.device or default_device()
     print(f"sphdem bench coupled on {device} ({wp.get_device(device).name}), warp {wp.config.version}")
-    print(f"{'engine':>9} {'SPH':>9} {'DEM':>7} {'SPH alone':>10} {'coupled':>9} {'added':>7} "
+    print(f"{'engine':>9} {'SPH':>9} {'DEM':>7} {'exch':>5} {'graph':>5} {'SPH alone':>10} {'coupled':>9} {'added':>7} "
           f"{'coupler':>8} {'exchange':>9} {'DEM step':>9}   (ms per SPH step)")
+    graphs = [g == "on" for g in args.graph.split(",")]
+    if not wp.get_device(device).is_cuda:
+        graphs = [False]
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
         for engine in args.engine.split(","):
-            case = bed_case(args.dp, args.spheres, engine)
-            alone = SphSolver(dataclasses.replace(case, dem=None, coupling=None), device)
-            alone.until_d.fill_(1.0e30)
-            alone.step()
-            t_alone = ms_per_call(device, alone.step, args.steps)
-            n_sph = alone.n
-            del alone
-            try:
-                sim = CoupledSimulation(case, device, work / engine)
-            except Exception as e:  # e.g. no LIGGGHTS on this machine
-                print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
-                continue
-            try:
-                t = split_times(sim, device, args.steps, args.steps)
-                print(f"{engine:>9} {n_sph:>9d} {sim.dem.n:>7d} {t_alone:>10.3f} {t['step']:>9.3f} "
-                      f"{100 * (t['step'] / t_alone - 1):>6.1f}% {t['coupler']:>8.3f} {t['exchange']:>9.3f} "
-                      f"{t['dem']:>9.3f}", flush=True)
-            finally:
-                sim.close()
+            for graph in graphs:
+                t_alone = None
+                for per in (int(p) for p in args.exchange.split(",")):
+                    case = bed_case(args.dp, args.spheres, engine, per)
+                    if t_alone is None:
+                        t_alone, n_sph = sph_alone(case, device, args.steps, graph)
+                    try:
+                        sim = CoupledSimulation(case, device, work / f"{engine}_{per}_{int(graph)}")
+                    except Exception as e:  # e.g. no LIGGGHTS on this machine
+                        print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
+                        break
+                    try:
+                        t = split_times(sim, device, args.steps, args.steps, graph)
+                        print(f"{engine:>9} {n_sph:>9d} {sim.dem.n:>7d} {per:>5d} {'on' if graph else 'off':>5} "
+                              f"{t_alone:>10.3f} {t['step']:>9.3f} {100 * (t['step'] / t_alone - 1):>6.1f}% "
+                              f"{t['coupler']:>8.3f} {t['exchange']:>9.3f} {t['dem']:>9.3f}", flush=True)
+                    finally:
+                        sim.close()
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0

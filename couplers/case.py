@@ -32,7 +32,11 @@ class Coupling:
     porosity_smoothing: Literal["none", "shepard"] = key(
         "none", doc="shepard: average the fluid particles' porosity once more over the SPH support (a "
         "porosity varying on scales the fluid particles can follow; needed in coarse beds, see docs/coupling.md)")
-    sph_steps_per_exchange: int = key(1, doc="SPH steps between exchanges with the DEM engine", check=positive)
+    sph_steps_per_exchange: int = key(
+        1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
+        "computed once per exchange and held, the pressure share is summed over its steps", check=positive)
+    cuda_graph: bool = key(True, doc="on CUDA, record the SPH steps of one exchange interval (coupler kernels "
+                           "included) once as a CUDA graph and replay it (symplectic integrator; fewer launches)")
     default_model: Model = key("permeable", doc="model of body groups not listed in [[coupling.groups]]")
     groups: list[CouplingGroup] = key([], doc="coupling model per body group")
     overlap: Literal["auto", "on", "off"] = key(

@@ -3,11 +3,13 @@
 Per SPH step (see docs/coupling.md):
   before_sort    pinned SPH particles take the positions and velocities of their spheres
   [SPH sort by cell]
-  before_forces  DEM data -> DEM cell sort -> porosity at SPH particles and spheres ->
+  before_forces  (first step of an exchange) porosity at SPH particles and spheres ->
                  fluid averages at spheres -> drag -> drag reaction on the SPH particles
-  after_pass(k)  (each SPH interaction pass) the (1 - eps) share of the fluid's pressure force,
-                 handed to the spheres, and the pinned particles' fluid force, accumulated
-  after_step     every sph_steps_per_exchange steps: forces to the DEM engine, DEM steps
+  after_pass(k)  (each SPH interaction pass) the pinned particles' fluid force, accumulated;
+                 after the last pass the fluid's pressure accelerations, summed over the
+                 exchange, and at its last step their (1 - eps) share handed to the spheres
+  after_step     every sph_steps_per_exchange steps: forces to the DEM engine, DEM steps,
+                 DEM data back -> DEM cell sort
 The DEM engine steps while the next SPH step runs when ``overlap`` is on; the SPH side
 then works with sphere positions one exchange old.
 """
@@ -121,7 +123,11 @@ class Coupler:
         self.rhof = wp.zeros(n, dtype=float, device=d)
         self.fpin = wp.zeros(n, dtype=wp.vec3, device=d)  #: pinned particles' force, id order, N
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
-        self.solid = wp.zeros(sph.n, dtype=float, device=d)
+        self.solid = wp.zeros(sph.n if sph.porous else 1, dtype=float, device=d)  #: kernel-averaged solid
+        if sph.porous and self.steps_per_exchange > 1:
+            # each fluid particle's pressure accelerations summed over an exchange's steps, m/s^2
+            # (carried, and re-sorted, with its state)
+            sph.add_state("acc_pressure_sum", wp.zeros(sph.n, dtype=wp.vec3, device=d))
         self.smooth = c.porosity_smoothing == "shepard"
         self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
         self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
@@ -133,7 +139,10 @@ class Coupler:
         rows = mirror_planes(case.dem, periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
+        self.dem_x = wp.zeros(n, dtype=wp.vec3, device=d)  #: sphere positions, id order, m
+        self.dem_v = wp.zeros(n, dtype=wp.vec3, device=d)  #: sphere velocities, id order, m/s
         self._step_in_exchange = 0
+        self.recording = False  #: steps are being recorded (a CUDA graph): the exchange is left to the caller
         self._pending = False
         self.relaxing = False  #: True while the fluid relaxes before t = 0: the DEM is not stepped
         self.exchanges = 0
@@ -144,10 +153,11 @@ class Coupler:
 
     def _fetch(self) -> None:
         """DEM positions and velocities (id order) and the coupler's cell-sorted copies."""
-        self.dem_x = self.dem.positions()
-        self.dem_v = self.dem.velocities()
         if self.n_dem == 0:
             return
+        # copied into the coupler's own arrays, which a recorded CUDA graph can keep reading
+        wp.copy(self.dem_x, self.dem.positions(), count=self.n_dem)
+        wp.copy(self.dem_v, self.dem.velocities(), count=self.n_dem)
         self.dcells.build(self.dem_x, self.n_dem)
         wp.launch(kc.gather_dem, dim=self.n_dem,
                   inputs=[self.dem_x, self.dem_v, self.radius, self.volume, self.model, self.dcells.perm],
@@ -191,58 +201,86 @@ class Coupler:
                       outputs=[s["eps"]], device=self.device)
 
     def before_forces(self) -> None:
+        # once per exchange: the spheres move only at exchanges, and a fluid particle moves |v| dt
+        # per step against a coupling support of metres, so its porosity and solid fraction are
+        # carried with it (re-sorted with its state) between exchanges (docs/coupling.md)
+        if self.n_dem == 0 or self._step_in_exchange != 0:
+            return
         sph = self.sph
         s = sph.state
-        if self.n_dem == 0:
-            return
-        if self.sph.porous:
+        if sph.porous:
             self._porosity()
-        if self._step_in_exchange == 0:
-            wp.launch(kc.dem_porosity, dim=self.n_dem,
-                      inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min, self.planes,
-                              self.n_planes],
-                      outputs=[self.eps_p], device=self.device)
-            wp.launch(ks.fluid_rows, dim=(self.n_dem, self.threads_per_sphere),
-                      inputs=[self.dx4, self.dmodel, s["x"], s["v"], s["rho"], s["eps"], s["kind"], sph.cells.offsets,
-                              sph.grid, self.reach, self.ck, self.mass],
-                      outputs=[self.part4, self.part_rho], device=self.device)
-            wp.launch(self.drag_kernel, dim=self.n_dem,
-                      inputs=[self.part4, self.part_rho, self.dvel, self.drad, self.dvol, self.dmodel, self.eps_p,
-                              self.mu],
-                      outputs=[self.fd, self.norm, self.vf, self.rhof], device=self.device)
-            wp.launch(kc.drag_reaction, dim=sph.n,
-                      inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near,
-                              self.ck, self.fd, self.norm, self.mass],
-                      outputs=[s["ext"]], device=self.device)
-            self.fp.zero_()
-            self.fpin.zero_()
+        wp.launch(kc.dem_porosity, dim=self.n_dem,
+                  inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min, self.planes,
+                          self.n_planes],
+                  outputs=[self.eps_p], device=self.device)
+        wp.launch(ks.fluid_rows, dim=(self.n_dem, self.threads_per_sphere),
+                  inputs=[self.dx4, self.dmodel, s["x"], s["v"], s["rho"], s["eps"], s["kind"], sph.cells.offsets,
+                          sph.grid, self.reach, self.ck, self.mass],
+                  outputs=[self.part4, self.part_rho], device=self.device)
+        wp.launch(self.drag_kernel, dim=self.n_dem,
+                  inputs=[self.part4, self.part_rho, self.dvel, self.drad, self.dvol, self.dmodel, self.eps_p,
+                          self.mu],
+                  outputs=[self.fd, self.norm, self.vf, self.rhof], device=self.device)
+        wp.launch(kc.drag_reaction, dim=sph.n,
+                  inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near,
+                          self.ck, self.fd, self.norm, self.mass],
+                  outputs=[s["ext"]], device=self.device)
+        self.fp.zero_()
+        self.fpin.zero_()
 
     def after_pass(self, k: int) -> None:
         if self.n_dem == 0:
             return
         sph = self.sph
         s = sph.state
-        w = self.pass_weight
-        # the pressure share is linear in each pass's pressure acceleration and the rest of it
-        # (positions, porosity, solid) is fixed within a step: one gather after the last pass
         if sph.porous and k == sph.passes - 1:
-            acc = sph.acc_pressure
-            wp.launch(ks.pressure_rows, dim=(self.n_dem, self.threads_per_sphere),
-                      inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, acc[0], acc[k],
-                              int(sph.passes), sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass,
-                              self.planes, self.n_planes],
-                      outputs=[self.part3], device=self.device)
-            wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, w], outputs=[self.fp],
-                      device=self.device)
+            self._pressure_share()
         if self.n_pinned:
-            wp.launch(kc.pinned_force, dim=sph.n, inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, w],
+            wp.launch(kc.pinned_force, dim=sph.n,
+                      inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, self.pass_weight],
                       outputs=[self.fpin], device=self.device)
+
+    def _pressure_share(self) -> None:
+        """The (1 - eps) share of the fluid's pressure force, handed to the spheres.
+
+        It is linear in each pass's pressure acceleration, and the rest of it (a particle's
+        porosity, and its position to |v| dt per step) is fixed within an exchange: one gather of
+        the accelerations summed over the exchange, after the last pass of its last step. Its
+        weights V_p W / S_a take the solid fraction S_a at the positions of that step, so the
+        spheres receive exactly what the fluid kept back (momentum to round-off).
+        """
+        sph = self.sph
+        s = sph.state
+        acc_0, acc_1, passes = sph.acc_pressure[0], sph.acc_pressure[sph.passes - 1], int(sph.passes)
+        if self.steps_per_exchange > 1:
+            total = s["acc_pressure_sum"]
+            wp.launch(kc.add_pressure, dim=sph.n, inputs=[acc_0, acc_1, passes, int(self._step_in_exchange == 0)],
+                      outputs=[total], device=self.device)
+            if self._step_in_exchange < self.steps_per_exchange - 1:
+                return
+            acc_0, acc_1, passes = total, total, 1
+            wp.launch(kc.sph_solid, dim=sph.n,
+                      inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near, self.ck,
+                              self.planes, self.n_planes],
+                      outputs=[self.solid], device=self.device)
+        wp.launch(ks.pressure_rows, dim=(self.n_dem, self.threads_per_sphere),
+                  inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, acc_0, acc_1, passes,
+                          sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass, self.planes, self.n_planes],
+                  outputs=[self.part3], device=self.device)
+        wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, self.pass_weight], outputs=[self.fp],
+                  device=self.device)
 
     def after_step(self) -> None:
         self._step_in_exchange += 1
         if self._step_in_exchange < self.steps_per_exchange:
             return
         self._step_in_exchange = 0
+        if not self.recording:
+            self.exchange()
+
+    def exchange(self) -> None:
+        """Forces to the DEM engine, its steps, its data back (at the end of an exchange interval)."""
         self.exchanges += 1
         if self.n_dem == 0:
             return
@@ -260,6 +298,10 @@ class Coupler:
         else:
             self.dem.step_end()
             self._fetch()
+
+    def restart_interval(self) -> None:
+        """The next SPH step opens an exchange interval (after a relaxation of any length)."""
+        self._step_in_exchange = 0
 
     def finish(self) -> None:
         """Wait for DEM steps still running (before output, checkpoints or the end)."""

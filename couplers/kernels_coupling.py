@@ -107,6 +107,18 @@ def sph_porosity(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4
 
 
 @wp.kernel
+def sph_solid(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
+              doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
+              planes: wp.array(dtype=wp.vec4), n_planes: int, solid: wp.array(dtype=float)):
+    # the kernel-averaged solid fraction alone (sph_porosity without the porosity)
+    i = wp.tid()
+    s = float(0.0)
+    if kind[i] == FLUID and near[linear_cell(dgrid, cell_coord(dgrid, x[i]))] != 0:
+        s = solid_with_images(x[i], dx4, doffsets, dgrid, ck, planes, n_planes)
+    solid[i] = s
+
+
+@wp.kernel
 def dem_porosity(dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
                  ck: CouplingKernel, eps_min: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
                  eps_p: wp.array(dtype=float)):
@@ -219,3 +231,16 @@ def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind
                         num += w * eps_raw[b]
                         den += w
     eps[i] = num / den
+
+
+@wp.kernel
+def add_pressure(acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int, first: int,
+                 total: wp.array(dtype=wp.vec3)):
+    # the pressure accelerations of a step's passes, summed over the steps of one exchange, m/s^2
+    i = wp.tid()
+    g = acc_0[i]
+    if passes == 2:
+        g = g + acc_1[i]
+    if first == 0:
+        g = total[i] + g
+    total[i] = g

@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import warp as wp
 
 from sphdem.adapters.dem_build import build_particles
 from sphdem.adapters.dem_engine import make_engine
@@ -35,6 +36,10 @@ class CoupledSimulation(FluidSimulation):
             self.dt = case.sph.dt
             # each sphere's own mass (kg), rows as in every engine (both start from build_particles)
             self.sphere_mass = build_particles(case.dem, case.dem.engine).mass
+            self._graph = None
+            self._graph_wanted = (case.coupling.cuda_graph and self.solver.device.is_cuda
+                                  and self.solver.integrator == "symplectic")
+            self._eager_intervals = 0
         except BaseException:
             self.dem.close()
             raise
@@ -68,19 +73,52 @@ class CoupledSimulation(FluidSimulation):
         s.sync()
         c.relaxing = False
         c.exchanges = 0
+        c.restart_interval()
         s.restart_clock()
 
     def advance(self, until: float) -> None:
         """Whole exchange intervals of fixed dt up to ``until`` (the case check made them whole)."""
-        s = self.solver
+        s, c = self.solver, self.coupler
         s.until_d.fill_(1.0e30)  # fixed dt: never shortened, the DEM stays in step
         n = int(round((until - s.time) / self.dt))
-        for k in range(n):
-            s.step()
-            if (k + 1) % s.sync_every == 0:
+        per = c.steps_per_exchange
+        since_sync = 0
+        for _ in range(n // per):
+            self.exchange_interval()
+            since_sync += per
+            if since_sync >= s.sync_every:
                 s.sync()
+                since_sync = 0
         s.sync()
-        self.coupler.finish()
+        c.finish()
+
+    def exchange_interval(self) -> None:
+        """The SPH steps of one exchange interval, then the exchange with the DEM engine.
+
+        On CUDA (``[coupling].cuda_graph``, symplectic integrator) the steps are recorded once,
+        coupler kernels included, as a CUDA graph and replayed: every array they touch stays in
+        place (sorts copy back into the same buffers, the coupler keeps its own copies of the DEM
+        data), and nothing in them waits for the host. The exchange runs outside the graph.
+        """
+        s, c = self.solver, self.coupler
+        per = c.steps_per_exchange
+        if self._graph is None and self._graph_wanted and self._eager_intervals >= 1:
+            s.sort_in_place = True
+            c.recording = True
+            try:
+                with wp.ScopedCapture(device=s.device) as capture:
+                    for _ in range(per):
+                        s.step()
+            finally:
+                c.recording = False
+            self._graph = capture.graph
+        if self._graph is not None:
+            wp.capture_launch(self._graph)
+            c.exchange()
+        else:  # the first interval runs eagerly: it loads every module the graph will hold
+            for _ in range(per):
+                s.step()
+            self._eager_intervals += 1
 
     def frame_blocks(self) -> dict:
         blocks = super().frame_blocks()

@@ -61,6 +61,7 @@ def main() -> int:
     ap.add_argument("--reach", type=int, default=2)
     ap.add_argument("--case", default=None)
     ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--exchange", type=int, default=1, help="SPH steps per exchange (coupled, overflow)")
     a = ap.parse_args()
     from sphdem.adapters.warp_sph.bench import CASE
     from sphdem.adapters.warp_sph.solver import SphSolver
@@ -82,9 +83,9 @@ def main() -> int:
             from sphdem.validation.runs import variant
 
             if a.what == "coupled":
-                case = bed_case(a.dp or 0.0058, 50_000, "warp_dem")
+                case = bed_case(a.dp or 0.0058, 50_000, "warp_dem", a.exchange)
             else:
-                case = variant(load(a.case), coupling={"settle_time": 0.0})
+                case = variant(load(a.case), coupling={"settle_time": 0.0, "sph_steps_per_exchange": a.exchange})
             sim = CoupledSimulation(case, a.device, work / "run")
             try:
                 sim.solver.until_d.fill_(1.0e30)

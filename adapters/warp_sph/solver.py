@@ -88,6 +88,8 @@ class SphSolver:
         self.x_sorted = wp.zeros(n if self.skin > 0 else 1, dtype=wp.vec3, device=d)  #: positions at the last sort
         self.since_sort = wp.zeros(1, dtype=wp.int32, device=d)  #: steps since the last sort
         self.sort_due = wp.zeros(1, dtype=wp.int32, device=d)
+        #: sort into the same buffers (for steps recorded in a CUDA graph, whose arrays must stay put)
+        self.sort_in_place = False
         self.cells = CellList(self.grid, n, d)
         self.kconst = kernel_constants(p.support)
         self.const = make_constants(p, sph, case.domain)
@@ -144,6 +146,14 @@ class SphSolver:
         r.moved = wp.zeros(max(1, len(zones)), dtype=wp.int32, device=d)
         return r
 
+    def add_state(self, name: str, array: wp.array) -> None:
+        """Carry ``array`` (one value per particle, in the sorted order) with the state: sorted
+        with it, saved in checkpoints. For what a coupler keeps per particle across steps."""
+        if array.shape[0] != self.n:
+            raise ValueError(f"state array {name!r} has {array.shape[0]} rows, not {self.n}")
+        self.state[name] = array
+        self._spare[name] = wp.empty_like(array)
+
     # ---- one step ------------------------------------------------------------------------------
 
     def sort(self, in_place: bool = False) -> None:
@@ -171,7 +181,7 @@ class SphSolver:
     def sort_if_due(self) -> None:
         """Every step without a skin; with one, when a particle may leave it or the interval is up."""
         if self.skin <= 0:
-            self.sort()
+            self.sort(in_place=self.sort_in_place)
             return
         s = self.state
         wp.launch(kg.sort_due, dim=self.n,

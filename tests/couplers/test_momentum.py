@@ -2,6 +2,7 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sphdem.adapters.dem_build import build_particles
 from sphdem.case import loads
@@ -44,6 +45,7 @@ velocity = [0.05, -0.02, 0.0]
 support = 0.006
 default_model = "{model}"
 overlap = "off"
+sph_steps_per_exchange = {per}
 [run]
 end_time = 0.005
 """
@@ -57,8 +59,10 @@ def momenta(sim, mass_dem):
     return p_f, p_d, s.params.mass * fluid.sum() + mass_dem.sum()
 
 
-def test_permeable_coupling_conserves_momentum(tmp_path: Path):
-    case = loads(CASE.format(model="permeable"), str(tmp_path / "m.toml"))
+@pytest.mark.parametrize("per", [1, 4])
+def test_permeable_coupling_conserves_momentum(tmp_path: Path, per: int):
+    # per > 1: porosity and drag held over an exchange, the pressure share gathered once at its end
+    case = loads(CASE.format(model="permeable", per=per), str(tmp_path / "m.toml"))
     sim = CoupledSimulation(case, "cpu", tmp_path)
     try:
         mass_dem = build_particles(case.dem, "warp_dem").mass

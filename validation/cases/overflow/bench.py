@@ -25,7 +25,8 @@ def add_arguments(parser):
     parser.add_argument("--device", default=None, help="Warp device (default: cuda if available)")
     parser.add_argument("--engine", default="warp_dem", help="warp_dem, liggghts or both (comma list)")
     parser.add_argument("--steps", type=int, default=100, help="timed SPH steps")
-
+    parser.add_argument("--exchange", default=None, help="SPH steps per exchange, comma list (default: the case's)")
+    parser.add_argument("--graph", default="off", help="CUDA graphs of the coupled steps: off, on, or off,on")
 
 
 def main(args) -> int:
@@ -34,25 +35,31 @@ def main(args) -> int:
     device = args.device or default_device()
     base = load(args.case)
     print(f"sphdem bench overflow: {Path(args.case).name} on {device} ({wp.get_device(device).name})")
-    print(f"{'engine':>9} {'SPH':>8} {'DEM':>7} {'ms/step':>8} {'s wall / s sim':>15} {'SPH':>7} {'coupler':>8} "
-          f"{'exchange':>9} {'DEM':>7}")
+    print(f"{'engine':>9} {'SPH':>8} {'DEM':>7} {'exch':>5} {'graph':>5} {'ms/step':>8} {'s wall / s sim':>15} "
+          f"{'SPH':>7} {'coupler':>8} {'exchange':>9} {'DEM':>7}")
+    pers = [int(p) for p in args.exchange.split(",")] if args.exchange else [base.coupling.sph_steps_per_exchange]
+    graphs = [g == "on" for g in args.graph.split(",")] if wp.get_device(device).is_cuda else [False]
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
         for engine in args.engine.split(","):
-            case = variant(base, dem={"engine": engine}, coupling={"settle_time": 0.0})
-            try:
-                sim = CoupledSimulation(case, device, work / engine)
-            except Exception as e:  # e.g. no LIGGGHTS on this machine
-                print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
-                continue
-            try:
-                t = split_times(sim, device, args.steps, 10, warmup=3)
-                t_sph = t["step"] - t["coupler"] - t["exchange"] - t["dem"]
-                per_second = t["step"] * 1e-3 / case.sph.dt
-                print(f"{engine:>9} {sim.solver.n:>8d} {sim.dem.n:>7d} {t['step']:>8.3f} {per_second:>15.1f} "
-                      f"{t_sph:>7.3f} {t['coupler']:>8.3f} {t['exchange']:>9.3f} {t['dem']:>7.3f}", flush=True)
-            finally:
-                sim.close()
+            for per in pers:
+                for graph in graphs:
+                    case = variant(base, dem={"engine": engine},
+                                   coupling={"settle_time": 0.0, "sph_steps_per_exchange": per})
+                    try:
+                        sim = CoupledSimulation(case, device, work / f"{engine}_{per}_{int(graph)}")
+                    except Exception as e:  # e.g. no LIGGGHTS on this machine
+                        print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
+                        break
+                    try:
+                        t = split_times(sim, device, args.steps, 10, graph)
+                        t_sph = t["step"] - t["coupler"] - t["exchange"] - t["dem"]
+                        per_second = t["step"] * 1e-3 / case.sph.dt
+                        print(f"{engine:>9} {sim.solver.n:>8d} {sim.dem.n:>7d} {per:>5d} {'on' if graph else 'off':>5} "
+                              f"{t['step']:>8.3f} {per_second:>15.1f} {t_sph:>7.3f} {t['coupler']:>8.3f} "
+                              f"{t['exchange']:>9.3f} {t['dem']:>7.3f}", flush=True)
+                    finally:
+                        sim.close()
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0
