@@ -56,8 +56,10 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
         acc_p = wp.vec3(0.0, 0.0, 0.0)
         drho_a = float(0.0)
         eps_a = float(1.0)
+        ri_a = rho_a  # the intrinsic density, which the density diffusion acts on
         if wp.static(porous):
             eps_a = eps[i]
+            ri_a = rho_a / eps_a
         mu_max = float(0.0)
         cc = cell_coord(g, xa)
         f = cell_fraction(g, xa, cc)
@@ -90,10 +92,8 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                     acc_a += artificial_viscosity_acceleration(m, c.alpha, c.c0, rho_a, rho_b, mu, F, d)
                                 if wp.static(molteni or fourtakas):
                                     if ka == FLUID and b4[3] > 0.0:
-                                        ri_a = rho_a
                                         ri_b = rho_b
-                                        if wp.static(porous):  # diffuse the intrinsic density
-                                            ri_a = rho_a / eps_a
+                                        if wp.static(porous):
                                             ri_b = rho_b / eps[j]
                                         if wp.static(molteni):
                                             drho_a += eps_a * diffusion_molteni(c.delta_hs_c0, m / rho_b, ri_a, ri_b, F)
