@@ -138,3 +138,19 @@ velocity = [0.1, 0.0, 0.0]
     with pytest.raises(SimulationAborted, match="non-finite") as err:
         e.step(2000)
     assert err.value.particles and "id" in err.value.particles[0]
+
+
+def test_open_periodic_sides_are_reported():
+    # Warp DEM does not wrap round the fluid's periodic axes: it says so unless plane walls
+    # facing both ways close each of them (as in the buoyancy case)
+    from pathlib import Path
+
+    from sphdem.case import load
+    from sphdem.validation.runs import variant
+
+    base = load(Path(__file__).parents[2] / "validation" / "cases" / "coupled_buoyancy" / "case.toml")
+    closed = WarpDem(base, "cpu")
+    assert "no periodic boundaries" not in closed.describe()
+    floor_only = variant(base, dem={"walls": [w for w in base.dem.walls if abs(w.normal[2]) == 1.0]})
+    note = WarpDem(floor_only, "cpu").describe().splitlines()[-1]
+    assert "no periodic boundaries" in note and "(x, y)" in note
