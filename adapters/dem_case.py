@@ -192,5 +192,27 @@ class Dem:
                 raise CaseError(f"{path}.bodies[{i}].template",
                                 f"no template named {b.template!r} (defined: {', '.join(templates) or 'none'})")
 
+    def closed_by_planes(self, axis: str, lo, hi) -> bool:
+        """Whether fixed plane walls stand on both faces of the box [lo, hi] across ``axis``, facing in.
+
+        Such an axis, periodic for the fluid, is closed for the spheres: no contact may reach
+        across it, so neither engine treats it as periodic.
+        """
+        k = "xyz".index(axis)
+        tol = 1e-9 * max(1.0, float(hi[k] - lo[k]))
+        faces = set()
+        for w in self.walls:
+            if w.type != "plane" or w.velocity_history:
+                continue
+            n = [float(c) for c in w.normal]
+            norm = sum(c * c for c in n) ** 0.5
+            if abs(abs(n[k]) / norm - 1.0) > 1e-9:
+                continue
+            if n[k] > 0 and abs(w.point[k] - lo[k]) <= tol:
+                faces.add("lo")
+            if n[k] < 0 and abs(w.point[k] - hi[k]) <= tol:
+                faces.add("hi")
+        return faces == {"lo", "hi"}
+
     def material(self, name: str) -> DemMaterial:
         return next(m for m in self.materials if m.name == name)

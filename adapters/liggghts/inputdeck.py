@@ -67,7 +67,8 @@ class Deck:
 
 
 def dem_box(case):
-    """The LIGGGHTS box: [dem].domain_min/max, else [domain]; periodic axes only for [domain]."""
+    """The LIGGGHTS box: [dem].domain_min/max, else [domain]; periodic axes only for [domain], and
+    only where no DEM plane walls close them."""
     spec = case.dem
     if spec.domain_min is not None or spec.domain_max is not None:
         if spec.domain_min is None or spec.domain_max is None:
@@ -75,7 +76,9 @@ def dem_box(case):
             raise CaseError(f"dem.{missing}", "give both dem.domain_min and dem.domain_max")
         lo, hi, periodic = np.array(spec.domain_min), np.array(spec.domain_max), []
     elif case.domain is not None:
-        lo, hi, periodic = np.array(case.domain.min), np.array(case.domain.max), list(case.domain.periodic)
+        lo, hi = np.array(case.domain.min), np.array(case.domain.max)
+        # an axis closed by DEM plane walls on both faces is not periodic for the spheres (as on Warp DEM)
+        periodic = [a for a in case.domain.periodic if not spec.closed_by_planes(a, lo, hi)]
     else:
         raise CaseError("dem.domain_min", "LIGGGHTS needs a box: set dem.domain_min and dem.domain_max "
                         "(or a [domain] section)")

@@ -55,7 +55,9 @@ class WarpDem(DemEngine):
         self.gravity = np.asarray(g, dtype=float)
         self.walls = build_walls(spec, case.base_dir)
         #: axes the fluid wraps around: Warp DEM does not (spheres there need DEM walls)
-        self.fluid_periodic = tuple(getattr(getattr(case, "domain", None), "periodic", ()) or ())
+        dom = getattr(case, "domain", None)
+        self.fluid_periodic = tuple(dom.periodic) if dom is not None else ()
+        self.fluid_box = (tuple(dom.min), tuple(dom.max)) if dom is not None else ((0.0,) * 3, (0.0,) * 3)
         self.bonds = build_bonds(spec, parts)
         self.clumps = build_clumps(parts)
         d = self.device
@@ -208,23 +210,13 @@ class WarpDem(DemEngine):
             lines.append(f"  dt = {self._dt:.3g} s = contact time / {tc / self._dt:.0f} (sphere-wall, smallest "
                          f"sphere, stiffest material); grid {self.lists.grid.dims.tolist()} cells of "
                          f"{self.lists.grid.h:.3g} m, skin {self.lists.skin:.3g} m")
-        open_axes = [a for a in self.fluid_periodic if not self._closed_by_planes(a)]
+        lo, hi = self.fluid_box
+        open_axes = [a for a in self.fluid_periodic if not self.spec.closed_by_planes(a, lo, hi)]
         if open_axes and self._n:
             lines.append(f"  note: Warp DEM has no periodic boundaries; the fluid's periodic axes "
                          f"({', '.join(open_axes)}) are open sides for the spheres, no DEM plane walls close "
                          f"them (LIGGGHTS is periodic there)")
         return "\n".join(lines)
-
-    def _closed_by_planes(self, axis: str) -> bool:
-        """Whether plane walls face both ways along ``axis`` (they close a periodic side)."""
-        k = "xyz".index(axis)
-        signs = set()
-        for w in self.spec.walls:
-            if w.type == "plane":
-                n = np.asarray(w.normal, dtype=float) / np.linalg.norm(w.normal)
-                if abs(abs(n[k]) - 1.0) < 1e-9:
-                    signs.add(np.sign(n[k]))
-        return signs == {1.0, -1.0}
 
     # ---- stepping ------------------------------------------------------------------------
     def _one_step(self) -> None:

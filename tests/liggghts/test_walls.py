@@ -93,3 +93,20 @@ def test_faces_in_a_periodic_boundary_plane_are_dropped():
     assert len(drop_periodic_faces(tris, lo, hi, [])) == 12
     # a box inside the slice keeps all its faces
     assert len(drop_periodic_faces(box_faces([4.0, 0.5, 0.0], [6.0, 1.5, 3.0], []), lo, hi, ["y"])) == 12
+
+
+def test_axes_closed_by_plane_walls_are_not_periodic_for_liggghts():
+    # as on Warp DEM: no contact reaches across DEM walls standing on both faces of a periodic axis
+    from pathlib import Path
+
+    from sphdem.adapters.liggghts.inputdeck import dem_box
+    from sphdem.case import load
+    from sphdem.validation.runs import variant
+
+    base = load(Path(__file__).parents[2] / "validation" / "cases" / "coupled_buoyancy" / "case.toml")
+    assert dem_box(base)[2] == []
+    floor_only = variant(base, dem={"walls": [w for w in base.dem.walls if abs(w.normal[2]) == 1.0]})
+    assert dem_box(floor_only)[2] == ["x", "y"]
+    # the wall at x = 0 removed: x is open on one face and stays periodic, y is closed
+    no_x0 = variant(base, dem={"walls": [w for w in base.dem.walls if w.normal[0] <= 0.0]})
+    assert dem_box(no_x0)[2] == ["x"]
