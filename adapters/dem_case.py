@@ -192,8 +192,9 @@ class Dem:
                 raise CaseError(f"{path}.bodies[{i}].template",
                                 f"no template named {b.template!r} (defined: {', '.join(templates) or 'none'})")
 
-    def closed_by_planes(self, axis: str, lo, hi) -> bool:
-        """Whether fixed plane walls stand on both faces of the box [lo, hi] across ``axis``, facing in.
+    def closed_by_walls(self, axis: str, lo, hi) -> bool:
+        """Whether fixed walls (planes, or closed box faces) stand on both faces of the box [lo, hi]
+        across ``axis``, facing in.
 
         Such an axis, periodic for the fluid, is closed for the spheres: no contact may reach
         across it, so neither engine treats it as periodic.
@@ -202,16 +203,22 @@ class Dem:
         tol = 1e-9 * max(1.0, float(hi[k] - lo[k]))
         faces = set()
         for w in self.walls:
-            if w.type != "plane" or w.velocity_history:
+            if w.velocity_history:
                 continue
-            n = [float(c) for c in w.normal]
-            norm = sum(c * c for c in n) ** 0.5
-            if abs(abs(n[k]) / norm - 1.0) > 1e-9:
-                continue
-            if n[k] > 0 and abs(w.point[k] - lo[k]) <= tol:
-                faces.add("lo")
-            if n[k] < 0 and abs(w.point[k] - hi[k]) <= tol:
-                faces.add("hi")
+            if w.type == "plane":
+                n = [float(c) for c in w.normal]
+                norm = sum(c * c for c in n) ** 0.5
+                if abs(abs(n[k]) / norm - 1.0) > 1e-9:
+                    continue
+                if n[k] > 0 and abs(w.point[k] - lo[k]) <= tol:
+                    faces.add("lo")
+                if n[k] < 0 and abs(w.point[k] - hi[k]) <= tol:
+                    faces.add("hi")
+            elif w.type == "box":
+                if f"-{axis}" not in w.open and abs(w.min[k] - lo[k]) <= tol:
+                    faces.add("lo")
+                if f"+{axis}" not in w.open and abs(w.max[k] - hi[k]) <= tol:
+                    faces.add("hi")
         return faces == {"lo", "hi"}
 
     def material(self, name: str) -> DemMaterial:

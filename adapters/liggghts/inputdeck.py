@@ -68,7 +68,7 @@ class Deck:
 
 def dem_box(case):
     """The LIGGGHTS box: [dem].domain_min/max, else [domain]; periodic axes only for [domain], and
-    only where no DEM plane walls close them."""
+    only where no DEM walls (planes, closed box faces) close them."""
     spec = case.dem
     if spec.domain_min is not None or spec.domain_max is not None:
         if spec.domain_min is None or spec.domain_max is None:
@@ -77,8 +77,8 @@ def dem_box(case):
         lo, hi, periodic = np.array(spec.domain_min), np.array(spec.domain_max), []
     elif case.domain is not None:
         lo, hi = np.array(case.domain.min), np.array(case.domain.max)
-        # an axis closed by DEM plane walls on both faces is not periodic for the spheres (as on Warp DEM)
-        periodic = [a for a in case.domain.periodic if not spec.closed_by_planes(a, lo, hi)]
+        # an axis closed by DEM walls on both faces is not periodic for the spheres (as on Warp DEM)
+        periodic = [a for a in case.domain.periodic if not spec.closed_by_walls(a, lo, hi)]
     else:
         raise CaseError("dem.domain_min", "LIGGGHTS needs a box: set dem.domain_min and dem.domain_max "
                         "(or a [domain] section)")

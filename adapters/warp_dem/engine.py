@@ -211,10 +211,10 @@ class WarpDem(DemEngine):
                          f"sphere, stiffest material); grid {self.lists.grid.dims.tolist()} cells of "
                          f"{self.lists.grid.h:.3g} m, skin {self.lists.skin:.3g} m")
         lo, hi = self.fluid_box
-        open_axes = [a for a in self.fluid_periodic if not self.spec.closed_by_planes(a, lo, hi)]
+        open_axes = [a for a in self.fluid_periodic if not self.spec.closed_by_walls(a, lo, hi)]
         if open_axes and self._n:
             lines.append(f"  note: Warp DEM has no periodic boundaries; the fluid's periodic axes "
-                         f"({', '.join(open_axes)}) are open sides for the spheres, no DEM plane walls close "
+                         f"({', '.join(open_axes)}) are open sides for the spheres, no DEM walls close "
                          f"them (LIGGGHTS is periodic there)")
         return "\n".join(lines)
 

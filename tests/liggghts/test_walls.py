@@ -1,6 +1,7 @@
 """Walls: STL meshes, oblique planes (meshes) and walls with a prescribed velocity history."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 
@@ -110,3 +111,17 @@ def test_axes_closed_by_plane_walls_are_not_periodic_for_liggghts():
     # the wall at x = 0 removed: x is open on one face and stays periodic, y is closed
     no_x0 = variant(base, dem={"walls": [w for w in base.dem.walls if w.normal[0] <= 0.0]})
     assert dem_box(no_x0)[2] == ["x"]
+
+
+def test_a_closed_box_closes_the_axes_it_spans():
+    from pathlib import Path
+
+    from sphdem.adapters.liggghts.inputdeck import dem_box
+    from sphdem.case import load
+    from sphdem.validation.runs import variant
+
+    base = load(Path(__file__).parents[2] / "validation" / "cases" / "coupled_fluidisation" / "case.toml")
+    assert dem_box(base)[2] == []  # the column box closes x, y and z
+    (box,) = [w for w in base.dem.walls if w.type == "box"]
+    lidless = variant(base, dem={"walls": [dataclasses.replace(box, open=["+z"])]})
+    assert dem_box(lidless)[2] == ["z"]
