@@ -38,7 +38,7 @@ def add_arguments(parser):
     parser.add_argument("--steps", type=int, default=20, help="timed steps")
 
 
-def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1):
+def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1, graph: bool = True):
     """The benchmark dam break with a lattice bed of ~n_spheres of diameter dp under its water column."""
     base = load(SPH_CASE)
     d = dp
@@ -49,7 +49,7 @@ def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1):
               materials=[DemMaterial(name="rock", density=2650.0, stiffness_normal=1.0e3)],
               spheres=[DemSpheres(group="bed", material="rock", radius=d / 2, arrangement="lattice",
                                   min=(0.0, 0.0, 0.0), max=(length, width, layers * d))])
-    coupling = Coupling(support=2.5 * d, porosity_min=0.3, sph_steps_per_exchange=per_exchange)
+    coupling = Coupling(support=2.5 * d, porosity_min=0.3, sph_steps_per_exchange=per_exchange, cuda_graph=graph)
     sph = dataclasses.replace(base.sph, dp=dp, dt=1.0e-5)
     return dataclasses.replace(base, sph=sph, dem=dem, coupling=coupling)
 
@@ -68,18 +68,36 @@ def sph_alone(case, device: str, steps: int, graph: bool) -> tuple[float, int]:
     return ms_per_call(device, step, steps), s.n
 
 
-def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int, graph: bool = False) -> dict:
+def graph_modes(arg: str, device: str) -> list[bool]:
+    """The --graph list (off, on, or off,on) as flags; CUDA graphs exist on CUDA devices only."""
+    return [g == "on" for g in arg.split(",")] if wp.get_device(device).is_cuda else [False]
+
+
+def time_case(case, device: str, out_dir: Path, steps: int, part_calls: int) -> dict | None:
+    """split_times of a fresh coupled simulation of ``case``, with its SPH and DEM counts; None
+    (and a line saying why) when its DEM engine cannot start, e.g. no LIGGGHTS on this machine."""
+    try:
+        sim = CoupledSimulation(case, device, out_dir)
+    except Exception as e:  # noqa: BLE001 - reported, the other rows still run
+        print(f"{case.dem.engine:>9}: not run ({type(e).__name__}: {e})")
+        return None
+    try:
+        return dict(split_times(sim, device, steps, part_calls), n_sph=sim.solver.n, n_dem=sim.dem.n)
+    finally:
+        sim.close()
+
+
+def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int) -> dict:
     """ms per SPH step of a coupled simulation's step and of its parts, each timed on its own.
 
     ``step``: the whole coupled step (one exchange interval divided by its SPH steps, replayed
-    as a CUDA graph with ``graph``); ``coupler``: the coupler's kernels (before_forces and
+    as a CUDA graph where [coupling].cuda_graph says so); ``coupler``: the coupler's kernels (before_forces and
     after_pass of every pass, over the steps of an interval); ``exchange``: forces to the engine
     and positions/velocities back, ``dem``: the engine's DEM steps, both per SPH step (an
     exchange serves steps_per_exchange).
     """
     s, c, dem = sim.solver, sim.coupler, sim.dem
     per = c.steps_per_exchange
-    sim._graph_wanted = graph and wp.get_device(device).is_cuda and s.integrator == "symplectic"
     s.until_d.fill_(1.0e30)
     for _ in range(2):  # modules loaded; with graph, the second interval records it
         sim.exchange_interval()
@@ -111,30 +129,21 @@ def main(args) -> int:
     print(f"sphdem bench coupled on {device} ({wp.get_device(device).name}), warp {wp.config.version}")
     print(f"{'engine':>9} {'SPH':>9} {'DEM':>7} {'exch':>5} {'graph':>5} {'SPH alone':>10} {'coupled':>9} {'added':>7} "
           f"{'coupler':>8} {'exchange':>9} {'DEM step':>9}   (ms per SPH step)")
-    graphs = [g == "on" for g in args.graph.split(",")]
-    if not wp.get_device(device).is_cuda:
-        graphs = [False]
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
         for engine in args.engine.split(","):
-            for graph in graphs:
+            for graph in graph_modes(args.graph, device):
                 t_alone = None
                 for per in (int(p) for p in args.exchange.split(",")):
-                    case = bed_case(args.dp, args.spheres, engine, per)
+                    case = bed_case(args.dp, args.spheres, engine, per, graph)
                     if t_alone is None:
                         t_alone, n_sph = sph_alone(case, device, args.steps, graph)
-                    try:
-                        sim = CoupledSimulation(case, device, work / f"{engine}_{per}_{int(graph)}")
-                    except Exception as e:  # e.g. no LIGGGHTS on this machine
-                        print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
+                    t = time_case(case, device, work / f"{engine}_{per}_{int(graph)}", args.steps, args.steps)
+                    if t is None:
                         break
-                    try:
-                        t = split_times(sim, device, args.steps, args.steps, graph)
-                        print(f"{engine:>9} {n_sph:>9d} {sim.dem.n:>7d} {per:>5d} {'on' if graph else 'off':>5} "
-                              f"{t_alone:>10.3f} {t['step']:>9.3f} {100 * (t['step'] / t_alone - 1):>6.1f}% "
-                              f"{t['coupler']:>8.3f} {t['exchange']:>9.3f} {t['dem']:>9.3f}", flush=True)
-                    finally:
-                        sim.close()
+                    print(f"{engine:>9} {n_sph:>9d} {t['n_dem']:>7d} {per:>5d} {'on' if graph else 'off':>5} "
+                          f"{t_alone:>10.3f} {t['step']:>9.3f} {100 * (t['step'] / t_alone - 1):>6.1f}% "
+                          f"{t['coupler']:>8.3f} {t['exchange']:>9.3f} {t['dem']:>9.3f}", flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0

@@ -90,18 +90,24 @@ def mark_near(dx4: wp.array(dtype=wp.vec4), dgrid: Grid, near: wp.array(dtype=wp
                     near[xx + nx * (y + ny * z)] = 1
 
 
+@wp.func
+def fluid_solid(i: int, x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
+                doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
+                planes: wp.array(dtype=wp.vec4), n_planes: int):
+    """Kernel-averaged solid fraction at SPH particle i: 0 unless it is fluid within reach of a sphere."""
+    if kind[i] != FLUID or near[linear_cell(dgrid, cell_coord(dgrid, x[i]))] == 0:
+        return 0.0
+    return solid_with_images(x[i], dx4, doffsets, dgrid, ck, planes, n_planes)
+
+
 @wp.kernel
 def sph_porosity(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
                  doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
                  eps_min: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
                  solid: wp.array(dtype=float), eps: wp.array(dtype=float)):
-    # dx4 = (x, V) of permeable spheres (V = 0 for the others)
+    # dx4 = (x, V) of permeable spheres (V = 0 for the others); eps = 1 where the solid is 0
     i = wp.tid()
-    if kind[i] != FLUID or near[linear_cell(dgrid, cell_coord(dgrid, x[i]))] == 0:
-        solid[i] = 0.0
-        eps[i] = 1.0
-        return
-    s = solid_with_images(x[i], dx4, doffsets, dgrid, ck, planes, n_planes)
+    s = fluid_solid(i, x, kind, dx4, doffsets, dgrid, near, ck, planes, n_planes)
     solid[i] = s
     eps[i] = porosity_from_solid(s, eps_min)
 
@@ -110,12 +116,9 @@ def sph_porosity(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4
 def sph_solid(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
               doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
               planes: wp.array(dtype=wp.vec4), n_planes: int, solid: wp.array(dtype=float)):
-    # the kernel-averaged solid fraction alone (sph_porosity without the porosity)
+    # the solid fraction alone, at the particles' current positions
     i = wp.tid()
-    s = float(0.0)
-    if kind[i] == FLUID and near[linear_cell(dgrid, cell_coord(dgrid, x[i]))] != 0:
-        s = solid_with_images(x[i], dx4, doffsets, dgrid, ck, planes, n_planes)
-    solid[i] = s
+    solid[i] = fluid_solid(i, x, kind, dx4, doffsets, dgrid, near, ck, planes, n_planes)
 
 
 @wp.kernel

@@ -39,7 +39,7 @@ class CoupledSimulation(FluidSimulation):
             self._graph = None
             self._graph_wanted = (case.coupling.cuda_graph and self.solver.device.is_cuda
                                   and self.solver.integrator == "symplectic")
-            self._eager_intervals = 0
+            self._eager_done = False  #: one interval ran with plain launches (every module loaded)
         except BaseException:
             self.dem.close()
             raise
@@ -102,7 +102,7 @@ class CoupledSimulation(FluidSimulation):
         """
         s, c = self.solver, self.coupler
         per = c.steps_per_exchange
-        if self._graph is None and self._graph_wanted and self._eager_intervals >= 1:
+        if self._graph is None and self._graph_wanted and self._eager_done:
             s.sort_in_place = True
             c.recording = True
             try:
@@ -118,7 +118,7 @@ class CoupledSimulation(FluidSimulation):
         else:  # the first interval runs eagerly: it loads every module the graph will hold
             for _ in range(per):
                 s.step()
-            self._eager_intervals += 1
+            self._eager_done = True
 
     def frame_blocks(self) -> dict:
         blocks = super().frame_blocks()

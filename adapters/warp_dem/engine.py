@@ -54,10 +54,8 @@ class WarpDem(DemEngine):
         g = spec.gravity if spec.gravity is not None else case.physics.gravity
         self.gravity = np.asarray(g, dtype=float)
         self.walls = build_walls(spec, case.base_dir)
-        #: axes the fluid wraps around: Warp DEM does not (spheres there need DEM walls)
-        dom = getattr(case, "domain", None)
-        self.fluid_periodic = tuple(dom.periodic) if dom is not None else ()
-        self.fluid_box = (tuple(dom.min), tuple(dom.max)) if dom is not None else ((0.0,) * 3, (0.0,) * 3)
+        #: the fluid's box, whose periodic axes Warp DEM does not wrap (spheres there need DEM walls)
+        self.fluid_domain = getattr(case, "domain", None)
         self.bonds = build_bonds(spec, parts)
         self.clumps = build_clumps(parts)
         d = self.device
@@ -210,8 +208,8 @@ class WarpDem(DemEngine):
             lines.append(f"  dt = {self._dt:.3g} s = contact time / {tc / self._dt:.0f} (sphere-wall, smallest "
                          f"sphere, stiffest material); grid {self.lists.grid.dims.tolist()} cells of "
                          f"{self.lists.grid.h:.3g} m, skin {self.lists.skin:.3g} m")
-        lo, hi = self.fluid_box
-        open_axes = [a for a in self.fluid_periodic if not self.spec.closed_by_walls(a, lo, hi)]
+        dom = self.fluid_domain
+        open_axes = [a for a in dom.periodic if not self.spec.closed_by_walls(a, dom.min, dom.max)] if dom else []
         if open_axes and self._n:
             lines.append(f"  note: Warp DEM has no periodic boundaries; the fluid's periodic axes "
                          f"({', '.join(open_axes)}) are open sides for the spheres, no DEM walls close "

@@ -13,8 +13,7 @@ from pathlib import Path
 import warp as wp
 
 from sphdem.case import load
-from sphdem.couplers.bench import split_times
-from sphdem.couplers.simulation import CoupledSimulation
+from sphdem.couplers.bench import graph_modes, time_case
 from sphdem.validation.runs import variant
 
 DEFAULT = Path(__file__).parent / "coarse" / "overflow_coarse_permeable.toml"
@@ -38,28 +37,21 @@ def main(args) -> int:
     print(f"{'engine':>9} {'SPH':>8} {'DEM':>7} {'exch':>5} {'graph':>5} {'ms/step':>8} {'s wall / s sim':>15} "
           f"{'SPH':>7} {'coupler':>8} {'exchange':>9} {'DEM':>7}")
     pers = [int(p) for p in args.exchange.split(",")] if args.exchange else [base.coupling.sph_steps_per_exchange]
-    graphs = [g == "on" for g in args.graph.split(",")] if wp.get_device(device).is_cuda else [False]
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
         for engine in args.engine.split(","):
             for per in pers:
-                for graph in graphs:
+                for graph in graph_modes(args.graph, device):
                     case = variant(base, dem={"engine": engine},
-                                   coupling={"settle_time": 0.0, "sph_steps_per_exchange": per})
-                    try:
-                        sim = CoupledSimulation(case, device, work / f"{engine}_{per}_{int(graph)}")
-                    except Exception as e:  # e.g. no LIGGGHTS on this machine
-                        print(f"{engine:>9}: not run ({type(e).__name__}: {e})")
+                                   coupling={"settle_time": 0.0, "sph_steps_per_exchange": per, "cuda_graph": graph})
+                    t = time_case(case, device, work / f"{engine}_{per}_{int(graph)}", args.steps, 10)
+                    if t is None:
                         break
-                    try:
-                        t = split_times(sim, device, args.steps, 10, graph)
-                        t_sph = t["step"] - t["coupler"] - t["exchange"] - t["dem"]
-                        per_second = t["step"] * 1e-3 / case.sph.dt
-                        print(f"{engine:>9} {sim.solver.n:>8d} {sim.dem.n:>7d} {per:>5d} {'on' if graph else 'off':>5} "
-                              f"{t['step']:>8.3f} {per_second:>15.1f} {t_sph:>7.3f} {t['coupler']:>8.3f} "
-                              f"{t['exchange']:>9.3f} {t['dem']:>7.3f}", flush=True)
-                    finally:
-                        sim.close()
+                    t_sph = t["step"] - t["coupler"] - t["exchange"] - t["dem"]
+                    per_second = t["step"] * 1e-3 / case.sph.dt
+                    print(f"{engine:>9} {t['n_sph']:>8d} {t['n_dem']:>7d} {per:>5d} {'on' if graph else 'off':>5} "
+                          f"{t['step']:>8.3f} {per_second:>15.1f} {t_sph:>7.3f} {t['coupler']:>8.3f} "
+                          f"{t['exchange']:>9.3f} {t['dem']:>7.3f}", flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0
