@@ -124,10 +124,18 @@ class Coupler:
         self.fpin = wp.zeros(n, dtype=wp.vec3, device=d)  #: pinned particles' force, id order, N
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
         self.solid = wp.zeros(sph.n if sph.porous else 1, dtype=float, device=d)  #: kernel-averaged solid
-        if sph.porous and self.steps_per_exchange > 1:
-            # each fluid particle's pressure accelerations summed over an exchange's steps, m/s^2
-            # (carried, and re-sorted, with its state)
-            sph.add_state("acc_pressure_sum", wp.zeros(sph.n, dtype=wp.vec3, device=d))
+        if sph.porous:
+            # the porous region: cells (edge region_reach / DEM_REACH) within DEM_REACH cells of a
+            # sphere, i.e. every point within region_reach of one. region_reach covers the coupling
+            # support (where eps < 1), one SPH support (a particle whose neighbour has eps < 1) and
+            # how far a particle moves in an exchange interval at twice the design speed (Mach 0.2,
+            # beyond the weakly compressible model). Outside it the SPH passes run plain.
+            ps = sph.params
+            dt_max = case.sph.dt if case.sph.dt > 0 else case.sph.cfl * 0.5 * ps.support / ps.c0
+            self.region_reach = c.support + ps.support + 2.0 * ps.max_velocity * dt_max * self.steps_per_exchange
+            self.rgrid = make_grid(lo, hi, self.region_reach, int(kc.DEM_REACH), periodic)
+            self.region = wp.zeros(int(np.prod([int(v) for v in self.rgrid.dims])), dtype=wp.int32, device=d)
+            sph.set_porous_region(self.rgrid, self.region)
         self.smooth = c.porosity_smoothing == "shepard"
         self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
         self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
@@ -167,6 +175,10 @@ class Coupler:
         self.near.zero_()
         wp.launch(kc.mark_near, dim=self.n_dem, inputs=[self.dx4, self.dgrid], outputs=[self.near],
                   device=self.device)
+        if self.sph.porous:  # the porous region, around the spheres' positions for the coming interval
+            self.region.zero_()
+            wp.launch(kc.mark_near, dim=self.n_dem, inputs=[self.dx4, self.rgrid], outputs=[self.region],
+                      device=self.device)
 
     def initialise_density(self) -> None:
         """Turn the initial intrinsic densities into the superficial eps rho the fluid carries."""
@@ -204,6 +216,7 @@ class Coupler:
         # once per exchange: the spheres move only at exchanges, and a fluid particle moves |v| dt
         # per step against a coupling support of metres, so its porosity and solid fraction are
         # carried with it (re-sorted with its state) between exchanges (docs/coupling.md)
+        self.sph.restart_pressure_sum = self._step_in_exchange == 0
         if self.n_dem == 0 or self._step_in_exchange != 0:
             return
         sph = self.sph
@@ -252,20 +265,15 @@ class Coupler:
         """
         sph = self.sph
         s = sph.state
-        acc_0, acc_1, passes = sph.acc_pressure[0], sph.acc_pressure[sph.passes - 1], int(sph.passes)
+        if self._step_in_exchange < self.steps_per_exchange - 1:
+            return
         if self.steps_per_exchange > 1:
-            total = s["acc_pressure_sum"]
-            wp.launch(kc.add_pressure, dim=sph.n, inputs=[acc_0, acc_1, passes, int(self._step_in_exchange == 0)],
-                      outputs=[total], device=self.device)
-            if self._step_in_exchange < self.steps_per_exchange - 1:
-                return
-            acc_0, acc_1, passes = total, total, 1
             wp.launch(kc.sph_solid, dim=sph.n,
                       inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near, self.ck,
                               self.planes, self.n_planes],
                       outputs=[self.solid], device=self.device)
         wp.launch(ks.pressure_rows, dim=(self.n_dem, self.threads_per_sphere),
-                  inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, acc_0, acc_1, passes,
+                  inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, s["acc_pressure_sum"],
                           sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass, self.planes, self.n_planes],
                   outputs=[self.part3], device=self.device)
         wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, self.pass_weight], outputs=[self.fp],

@@ -112,11 +112,11 @@ def _build_drag(drag: str):
 @wp.func
 def pressure_rows_sum(xp: wp.vec3, vp: float, t: int, stride: int, x: wp.array(dtype=wp.vec3),
                       kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
-                      acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int,
-                      offsets: wp.array(dtype=wp.int32), g: Grid, reach: int, ck: CouplingKernel, mass: float):
+                      acc_sum: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
+                      ck: CouplingKernel, mass: float):
     """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid of cell rows t, t + stride, ... around xp (N).
 
-    g_a (m/s^2) is the pressure acceleration of pass 0, plus that of pass 1 when ``passes`` is 2.
+    g_a (m/s^2) is the pressure acceleration summed over the passes of the exchange (acc_sum).
     """
     cc = cell_coord(g, xp)
     f = cell_fraction(g, xp, cc)
@@ -131,19 +131,15 @@ def pressure_rows_sum(xp: wp.vec3, vp: float, t: int, stride: int, x: wp.array(d
                 if kind[a] == FLUID and solid[a] > 0.0:
                     d = separation(g, x[a], xp)
                     w = vp * coupling_weight(ck, wp.dot(d, d)) / solid[a]
-                    g_a = acc_0[a]
-                    if passes == 2:
-                        g_a = g_a + acc_1[a]
-                    s += ((1.0 - eps[a]) * mass * w) * g_a
+                    s += ((1.0 - eps[a]) * mass * w) * acc_sum[a]
     return s
 
 
 @wp.kernel
 def pressure_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
                   kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
-                  acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int,
-                  offsets: wp.array(dtype=wp.int32), g: Grid, reach: int, ck: CouplingKernel, mass: float,
-                  planes: wp.array(dtype=wp.vec4), n_planes: int, part: wp.array2d(dtype=wp.vec3)):
+                  acc_sum: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
+                  ck: CouplingKernel, mass: float, planes: wp.array(dtype=wp.vec4), n_planes: int, part: wp.array2d(dtype=wp.vec3)):
     # the (1 - eps_a) share of each fluid particle's pressure force (of every pass), handed to the
     # spheres around it (and to their wall images, which stand for them) in proportion to
     # V_p W / S_a, so the spheres together receive exactly sum_a (1 - eps_a) m g_a: part t of sphere p
@@ -154,13 +150,13 @@ def pressure_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32)
     q = dx4[p]
     xp = wp.vec3(q[0], q[1], q[2])
     T = part.shape[1]
-    s = pressure_rows_sum(xp, q[3], t, T, x, kind, eps, solid, acc_0, acc_1, passes, offsets, g, reach, ck, mass)
+    s = pressure_rows_sum(xp, q[3], t, T, x, kind, eps, solid, acc_sum, offsets, g, reach, ck, mass)
     for m in range(n_planes):
         pl = planes[m]
         gap = wp.dot(wp.vec3(pl[0], pl[1], pl[2]), xp) - pl[3]
         if gap >= 0.0 and gap < ck.h:
-            s += pressure_rows_sum(mirror(xp, pl), q[3], t, T, x, kind, eps, solid, acc_0, acc_1, passes, offsets,
-                                   g, reach, ck, mass)
+            s += pressure_rows_sum(mirror(xp, pl), q[3], t, T, x, kind, eps, solid, acc_sum, offsets, g, reach, ck,
+                                   mass)
     part[p, t] = s
 
 

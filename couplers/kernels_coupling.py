@@ -234,16 +234,3 @@ def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind
                         num += w * eps_raw[b]
                         den += w
     eps[i] = num / den
-
-
-@wp.kernel
-def add_pressure(acc_0: wp.array(dtype=wp.vec3), acc_1: wp.array(dtype=wp.vec3), passes: int, first: int,
-                 total: wp.array(dtype=wp.vec3)):
-    # the pressure accelerations of a step's passes, summed over the steps of one exchange, m/s^2
-    i = wp.tid()
-    g = acc_0[i]
-    if passes == 2:
-        g = g + acc_1[i]
-    if first == 0:
-        g = total[i] + g
-    total[i] = g
