@@ -124,18 +124,6 @@ class Coupler:
         self.fpin = wp.zeros(n, dtype=wp.vec3, device=d)  #: pinned particles' force, id order, N
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
         self.solid = wp.zeros(sph.n if sph.porous else 1, dtype=float, device=d)  #: kernel-averaged solid
-        if sph.porous:
-            # the porous region: cells (edge region_reach / DEM_REACH) within DEM_REACH cells of a
-            # sphere, i.e. every point within region_reach of one. region_reach covers the coupling
-            # support (where eps < 1), one SPH support (a particle whose neighbour has eps < 1) and
-            # how far a particle moves in an exchange interval at twice the design speed (Mach 0.2,
-            # beyond the weakly compressible model). Outside it the SPH passes run plain.
-            ps = sph.params
-            dt_max = case.sph.dt if case.sph.dt > 0 else case.sph.cfl * 0.5 * ps.support / ps.c0
-            self.region_reach = c.support + ps.support + 2.0 * ps.max_velocity * dt_max * self.steps_per_exchange
-            self.rgrid = make_grid(lo, hi, self.region_reach, int(kc.DEM_REACH), periodic)
-            self.region = wp.zeros(int(np.prod([int(v) for v in self.rgrid.dims])), dtype=wp.int32, device=d)
-            sph.set_porous_region(self.rgrid, self.region)
         self.smooth = c.porosity_smoothing == "shepard"
         self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
         self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
@@ -175,10 +163,6 @@ class Coupler:
         self.near.zero_()
         wp.launch(kc.mark_near, dim=self.n_dem, inputs=[self.dx4, self.dgrid], outputs=[self.near],
                   device=self.device)
-        if self.sph.porous:  # the porous region, around the spheres' positions for the coming interval
-            self.region.zero_()
-            wp.launch(kc.mark_near, dim=self.n_dem, inputs=[self.dx4, self.rgrid], outputs=[self.region],
-                      device=self.device)
 
     def initialise_density(self) -> None:
         """Turn the initial intrinsic densities into the superficial eps rho the fluid carries."""

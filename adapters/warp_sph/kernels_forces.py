@@ -6,7 +6,7 @@ the model choices, so unused terms cost nothing.
 """
 import warp as wp
 
-from .cells import Grid, cell_coord, cell_fraction, linear_cell, row_range, separation
+from .cells import Grid, cell_coord, cell_fraction, row_range, separation
 from .constants import FLUID, WALL, SphConstants
 from .laws import (KernelConstants, artificial_viscosity_acceleration, continuity_rate, diffusion_fourtakas,
                    diffusion_molteni, kernel_gradient_factor, laminar_viscosity_acceleration, monaghan_mu,
@@ -17,13 +17,8 @@ wp.set_module_options({"enable_backward": False})
 _CACHE = {}
 
 
-#: which particles a pass computes: all of them, or those inside / outside the porous region
-#: (cells of ``region_grid`` marked in ``region``, a coupler's mask of where the solid may reach)
-WHERE = ("all", "inside", "outside")
-
-
 def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool,
-                       porous: bool = False, where: str = "all"):
+                       porous: bool = False):
     """The interaction kernel for one combination of options (built once, then cached).
 
     ``porous``: the density carried is the superficial eps rho (volume-averaged SPH); the
@@ -31,46 +26,28 @@ def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: b
     to ``acc_pressure_sum`` (restarted when ``restart`` is set; the coupler hands the remaining
     (1 - eps_a) share to the DEM spheres), and density diffusion acts on the intrinsic density
     rho = (eps rho)/eps.
-
-    ``where``: "inside" / "outside" compute only the particles inside / outside the marked
-    region and leave the others' outputs alone. Where eps = 1 for a particle and all its
-    neighbours the porous pass computes exactly what the plain one does (the same operations
-    on the same numbers, multiplied or divided by 1.0), so a porous pass inside the region and
-    a plain one outside it give the porous result, bit for bit, for less work.
     """
-    if where not in WHERE:
-        raise ValueError(f"where must be one of {WHERE}, not {where!r}")
-    key = (periodic, reach, diffusion, artificial, laminar, porous, where)
+    key = (periodic, reach, diffusion, artificial, laminar, porous)
     if key not in _CACHE:
         _CACHE[key] = _build(*key)
     return _CACHE[key]
 
 
-def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool, where: str):
+def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool):
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
-    inside = where == "inside"
-    outside = where == "outside"
 
     @wp.kernel(module="unique")
     def interact(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
                  offsets: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
                  ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), stats: wp.array(dtype=float),
-                 want_stats: int, region_grid: Grid, region: wp.array(dtype=wp.int32), restart: int,
+                 want_stats: int, restart: int,
                  acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
                  acc_pressure_sum: wp.array(dtype=wp.vec3)):
         # xr = (x, y, z, rho), rho < 0 marking a particle that is not fluid; vp = (vx, vy, vz, p/rho^2)
         i = wp.tid()
         a4 = xr[i]
         xa = wp.vec3(a4[0], a4[1], a4[2])
-        if wp.static(inside or outside):
-            marked = region[linear_cell(region_grid, cell_coord(region_grid, xa))] != 0
-            if wp.static(inside):
-                if not marked:
-                    return
-            if wp.static(outside):
-                if marked:
-                    return
         rho_a = wp.abs(a4[3])
         u4 = vp[i]
         va = wp.vec3(u4[0], u4[1], u4[2])

@@ -99,13 +99,8 @@ class SphSolver:
         self.const = make_constants(p, sph, case.domain)
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
         self.porous = porous
-        options = (any(self.periodic), reach, sph.density_diffusion, sph.artificial_viscosity > 0, p.nu > 0)
-        self.kernel = interaction_kernel(*options, porous)
-        # porous: a plain pass outside the region a coupler marks, a porous one inside it
-        self.kernels_split = ((interaction_kernel(*options, False, "outside"), interaction_kernel(*options, True, "inside"))
-                              if porous else ())
-        self.region_grid, self.region = self.grid, wp.zeros(1, dtype=wp.int32, device=d)
-        self.split = False
+        self.kernel = interaction_kernel(any(self.periodic), reach, sph.density_diffusion,
+                                         sph.artificial_viscosity > 0, p.nu > 0, porous)
         self.coupling = None
         self.motion = self._motion(parts.motion)
         self.pumps = self._pumps(case.recycling)
@@ -200,24 +195,15 @@ class SphSolver:
         wp.capture_if(self.sort_due, on_true=self.sort, in_place=True)
         wp.launch(kg.count_step, dim=1, inputs=[self.since_sort], device=self.device)
 
-    def set_porous_region(self, grid, cells: wp.array) -> None:
-        """Where the porosity may differ from 1 (porous fluid): cells of ``grid`` with ``cells`` != 0.
-
-        The caller guarantees that outside them a particle and all its neighbours have eps = 1
-        until it sets the region again; the interaction then runs the plain pass there.
-        """
-        self.region_grid, self.region, self.split = grid, cells, self.porous
-
     def interact(self, want_stats: bool, pass_index: int = 0) -> None:
         """Accelerations and density rates of the packed state in xr, vp (pass 0 or 1 of a step)."""
         s = self.state
         restart = int(pass_index == 0 and self.restart_pressure_sum)
         out = s.get("acc_pressure_sum", self.acc)  # the plain pass writes no pressure sum
-        for kernel in self.kernels_split if self.split else (self.kernel,):
-            wp.launch(kernel, dim=self.n,
-                      inputs=[self.xr, self.vp, s["kind"], self.cells.offsets, self.grid, self.kconst, self.const,
-                              s["ext"], s["eps"], self.stats, int(want_stats), self.region_grid, self.region, restart],
-                      outputs=[self.acc, self.drho, out], device=self.device)
+        wp.launch(self.kernel, dim=self.n,
+                  inputs=[self.xr, self.vp, s["kind"], self.cells.offsets, self.grid, self.kconst, self.const,
+                          s["ext"], s["eps"], self.stats, int(want_stats), restart],
+                  outputs=[self.acc, self.drho, out], device=self.device)
 
     def step(self) -> None:
         """One time step (dt chosen on the device, clamped to land on ``until``)."""
