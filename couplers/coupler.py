@@ -184,6 +184,7 @@ class Coupler:
                   outputs=[s["x"], s["v"]], device=self.device)
 
     def _porosity(self) -> None:
+        """eps (and 1/eps) at the SPH particles."""
         s = self.sph.state
         wp.launch(kc.sph_porosity, dim=self.sph.n,
                   inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near, self.ck,
@@ -195,6 +196,7 @@ class Coupler:
                       inputs=[s["x"], s["rho"], s["kind"], self.eps_raw, sph.cells.offsets, sph.grid, sph.reach,
                               sph.kconst],
                       outputs=[s["eps"]], device=self.device)
+        wp.launch(kc.reciprocal, dim=self.sph.n, inputs=[s["eps"]], outputs=[s["inv_eps"]], device=self.device)
 
     def before_forces(self) -> None:
         # once per exchange: the spheres move only at exchanges, and a fluid particle moves |v| dt

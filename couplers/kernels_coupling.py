@@ -234,3 +234,9 @@ def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind
                         num += w * eps_raw[b]
                         den += w
     eps[i] = num / den
+
+
+@wp.kernel
+def reciprocal(a: wp.array(dtype=float), out: wp.array(dtype=float)):
+    i = wp.tid()
+    out[i] = 1.0 / a[i]

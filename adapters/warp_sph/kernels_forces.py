@@ -25,7 +25,7 @@ def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: b
     pressure acceleration is scaled by the particle's porosity eps_a and also added, unscaled,
     to ``acc_pressure_sum`` (restarted when ``restart`` is set; the coupler hands the remaining
     (1 - eps_a) share to the DEM spheres), and density diffusion acts on the intrinsic density
-    rho = (eps rho)/eps.
+    rho = (eps rho)/eps, the neighbours' from ``inv_eps`` = 1/eps.
     """
     key = (periodic, reach, diffusion, artificial, laminar, porous)
     if key not in _CACHE:
@@ -40,8 +40,8 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
     @wp.kernel(module="unique")
     def interact(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
                  offsets: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
-                 ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), stats: wp.array(dtype=float),
-                 want_stats: int, restart: int,
+                 ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float),
+                 stats: wp.array(dtype=float), want_stats: int, restart: int,
                  acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
                  acc_pressure_sum: wp.array(dtype=wp.vec3)):
         # xr = (x, y, z, rho), rho < 0 marking a particle that is not fluid; vp = (vx, vy, vz, p/rho^2)
@@ -96,7 +96,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                     if ka == FLUID and b4[3] > 0.0:
                                         ri_b = rho_b
                                         if wp.static(porous):
-                                            ri_b = rho_b / eps[j]
+                                            ri_b = rho_b * inv_eps[j]  # a product per pair, not a quotient
                                         if wp.static(molteni):
                                             drho_a += eps_a * diffusion_molteni(c.delta_hs_c0, m / rho_b, ri_a, ri_b, F)
                                         if wp.static(fourtakas):

@@ -79,6 +79,8 @@ class SphSolver:
             # the unscaled pressure accelerations of the interaction passes, summed since the last
             # restart (the coupler's exchange), m/s^2: carried and re-sorted with the state
             self.state["acc_pressure_sum"] = wp.zeros(n, dtype=wp.vec3, device=d)
+            #: 1 / eps, set with eps by the coupler (the porous pass multiplies by it per pair)
+            self.state["inv_eps"] = wp.ones(n, dtype=float, device=d)
         #: the next pass restarts acc_pressure_sum (the coupler clears this within an exchange)
         self.restart_pressure_sum = True
         self._spare = {k: wp.empty_like(a) for k, a in self.state.items()}
@@ -202,7 +204,7 @@ class SphSolver:
         out = s.get("acc_pressure_sum", self.acc)  # the plain pass writes no pressure sum
         wp.launch(self.kernel, dim=self.n,
                   inputs=[self.xr, self.vp, s["kind"], self.cells.offsets, self.grid, self.kconst, self.const,
-                          s["ext"], s["eps"], self.stats, int(want_stats), restart],
+                          s["ext"], s["eps"], s.get("inv_eps", s["eps"]), self.stats, int(want_stats), restart],
                   outputs=[self.acc, self.drho, out], device=self.device)
 
     def step(self) -> None:
