@@ -14,6 +14,9 @@ from sphdem.errors import CaseError
 from sphdem.schema import Vec3, in_range, key, non_negative, positive
 
 from .liggghts.options import LiggghtsOptions
+
+#: a box wall's faces: (axis, inward normal sign)
+FACE_NORMALS = {"-x": (0, 1.0), "+x": (0, -1.0), "-y": (1, 1.0), "+y": (1, -1.0), "-z": (2, 1.0), "+z": (2, -1.0)}
 from .warp_dem.options import WarpDemOptions
 
 
@@ -192,6 +195,27 @@ class Dem:
                 raise CaseError(f"{path}.bodies[{i}].template",
                                 f"no template named {b.template!r} (defined: {', '.join(templates) or 'none'})")
 
+    def fixed_planes(self) -> list[tuple[tuple[float, float, float], float]]:
+        """The fixed plane walls (planes, and the closed faces of boxes) as (n, d): n . x = d, with
+        the unit normal n pointing towards the spheres. Moving walls and meshes are left out."""
+        rows = []
+        for w in self.walls:
+            if w.velocity_history:
+                continue
+            if w.type == "plane":
+                norm = sum(float(c) ** 2 for c in w.normal) ** 0.5
+                n = tuple(float(c) / norm for c in w.normal)
+                rows.append((n, sum(c * float(p) for c, p in zip(n, w.point))))
+            elif w.type == "box":
+                for face, (k, sign) in FACE_NORMALS.items():
+                    if face in w.open:
+                        continue
+                    n = [0.0, 0.0, 0.0]
+                    n[k] = sign
+                    corner = w.min if face.startswith("-") else w.max
+                    rows.append((tuple(n), sign * float(corner[k])))
+        return rows
+
     def closed_by_walls(self, axis: str, lo, hi) -> bool:
         """Whether fixed walls (planes, or closed box faces) stand on both faces of the box [lo, hi]
         across ``axis``, facing in.
@@ -202,23 +226,13 @@ class Dem:
         k = "xyz".index(axis)
         tol = 1e-9 * max(1.0, float(hi[k] - lo[k]))
         faces = set()
-        for w in self.walls:
-            if w.velocity_history:
+        for n, d in self.fixed_planes():
+            if abs(abs(n[k]) - 1.0) > 1e-9:
                 continue
-            if w.type == "plane":
-                n = [float(c) for c in w.normal]
-                norm = sum(c * c for c in n) ** 0.5
-                if abs(abs(n[k]) / norm - 1.0) > 1e-9:
-                    continue
-                if n[k] > 0 and abs(w.point[k] - lo[k]) <= tol:
-                    faces.add("lo")
-                if n[k] < 0 and abs(w.point[k] - hi[k]) <= tol:
-                    faces.add("hi")
-            elif w.type == "box":
-                if f"-{axis}" not in w.open and abs(w.min[k] - lo[k]) <= tol:
-                    faces.add("lo")
-                if f"+{axis}" not in w.open and abs(w.max[k] - hi[k]) <= tol:
-                    faces.add("hi")
+            if n[k] > 0 and abs(d - lo[k]) <= tol:
+                faces.add("lo")
+            if n[k] < 0 and abs(-d - hi[k]) <= tol:
+                faces.add("hi")
         return faces == {"lo", "hi"}
 
     def material(self, name: str) -> DemMaterial:

@@ -38,9 +38,6 @@ def sphere_models(case, dem: DemEngine) -> np.ndarray:
     return codes[dem.group] if len(dem.group) else np.zeros(0, dtype=np.int32)
 
 
-FACE_NORMALS = {"-x": (0, 1.0), "+x": (0, -1.0), "-y": (1, 1.0), "+y": (1, -1.0), "-z": (2, 1.0), "+z": (2, -1.0)}
-
-
 def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, float, float, float]]:
     """Fixed plane walls of the DEM (planes and box faces) as (n, d), n . x = d, n towards the spheres.
 
@@ -50,26 +47,8 @@ def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, floa
     would count the solid near the wall twice (measured in the overflow case: porosity clamped at
     porosity_min within 1.5 m of the DEM's side walls of a y-periodic slice, 0.60 in between).
     """
-    rows = []
     across = [k for k in range(3) if periodic[k]]
-    for w in dem.walls:
-        if w.velocity_history:
-            continue
-        if w.type == "plane":
-            n = np.asarray(w.normal, dtype=float)
-            n /= np.linalg.norm(n)
-            if any(abs(n[k]) > 1e-9 for k in across):
-                continue
-            rows.append((*n, float(n @ np.asarray(w.point, dtype=float))))
-        elif w.type == "box":
-            for face, (k, sign) in FACE_NORMALS.items():
-                if face in w.open or k in across:
-                    continue
-                n = np.zeros(3)
-                n[k] = sign
-                corner = w.min if face.startswith("-") else w.max
-                rows.append((*n, sign * corner[k]))
-    return rows
+    return [(*n, d) for n, d in dem.fixed_planes() if not any(abs(n[k]) > 1e-9 for k in across)]
 
 
 class Coupler:

@@ -16,9 +16,8 @@ import numpy as np
 
 from sphdem.errors import CaseError
 
+from ..dem_case import FACE_NORMALS
 from .constants import FLAT_COS
-
-BOX_FACES = {"-x": (0, 1.0), "+x": (0, -1.0), "-y": (1, 1.0), "+y": (1, -1.0), "-z": (2, 1.0), "+z": (2, -1.0)}
 
 #: two mesh faces meeting at less than this angle (~0.8 deg) form a flat (inactive) edge
 FLAT_EDGE_COS = float(FLAT_COS)
@@ -111,7 +110,7 @@ def build_walls(spec, base_dir: Path, path: str = "dem.walls") -> WallSet:
             _add_plane(ws, np.asarray(w.point, dtype=float), n / np.linalg.norm(n), i, mat, name)
         elif w.type == "box":
             lo, hi = np.asarray(w.min, dtype=float), np.asarray(w.max, dtype=float)
-            for face, (axis, sign) in BOX_FACES.items():
+            for face, (axis, sign) in FACE_NORMALS.items():
                 if face in w.open:
                     continue
                 n = np.zeros(3)

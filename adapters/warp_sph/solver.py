@@ -152,14 +152,6 @@ class SphSolver:
         r.moved = wp.zeros(max(1, len(zones)), dtype=wp.int32, device=d)
         return r
 
-    def add_state(self, name: str, array: wp.array) -> None:
-        """Carry ``array`` (one value per particle, in the sorted order) with the state: sorted
-        with it, saved in checkpoints. For what a coupler keeps per particle across steps."""
-        if array.shape[0] != self.n:
-            raise ValueError(f"state array {name!r} has {array.shape[0]} rows, not {self.n}")
-        self.state[name] = array
-        self._spare[name] = wp.empty_like(array)
-
     # ---- one step ------------------------------------------------------------------------------
 
     def sort(self, in_place: bool = False) -> None:
