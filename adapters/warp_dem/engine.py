@@ -25,7 +25,7 @@ from .arrays import (CLUMP_STATE, ParticleArrays, bond_arrays, clump_arrays, mat
 from .constants import WALL_SLOTS
 from .laws import restitution_damping_factor
 from .neighbours import Grid, PairLists, cell_size, skin_length
-from .stepping import Stepper
+from .stepping import MAX_BATCH, Stepper
 from .stones import build_bonds, build_clumps, damping_masses
 from .walls import build_walls
 
@@ -139,8 +139,9 @@ class WarpDem(DemEngine):
             self._set_rows(self.ext_t, torques)
 
     def step(self, n: int = 1) -> None:
-        for _ in range(int(n)):
-            self._one_step()
+        left = int(n)
+        while left > 0:
+            left -= self._batch(1 if self.walls.moving else min(left, MAX_BATCH))
 
     def frame_fields(self) -> dict[str, np.ndarray]:
         inv = self.inv.numpy()
@@ -217,24 +218,37 @@ class WarpDem(DemEngine):
         return "\n".join(lines)
 
     # ---- stepping ------------------------------------------------------------------------
-    def _one_step(self) -> None:
-        self.stepper.run("A")
-        self._step += 1
-        if self.walls.moving:
-            self._update_walls(self.time)
-            self._set_check_limit()
-        rebuild, overflow, bad = self.stepper.flags()  # from the previous step's phase B
+    def _batch(self, want: int) -> int:
+        """Queue up to ``want`` steps (as many as the lists cover, at least one); their count."""
+        k = 1
+        for s in range(want):
+            self.stepper.run("A")
+            self._step += 1
+            if self.walls.moving:
+                self._update_walls(self.time)
+                self._set_check_limit()
+            if s == 0:
+                k = self._read_flags(want)  # of the previous batch's check, while phase A runs
+            self.stepper.run("B")
+            self.slot_parity ^= 1
+            if s + 1 == k:
+                break
+        self.stepper.after_batch()
+        return k
+
+    def _read_flags(self, want: int) -> int:
+        """Act on the last check (abort, rebuild); the steps this batch may take."""
+        covered, overflow, bad, covered_fresh = self.stepper.flags()
         if overflow:
             raise SimulationAborted(f"a particle touched more than {WALL_SLOTS} wall features at once",
                                     self.time, self._step, [])
         if bad:
             self._abort_nonfinite()
-        if rebuild:
+        if covered < 1:
             self.lists.rebuild()
             self.stepper.invalidate()
-        self.stepper.run("B")
-        self.slot_parity ^= 1
-        self.stepper.after_b()
+            covered = covered_fresh
+        return max(1, min(want, covered))
 
     def _setup_forces(self) -> None:
         if self._n == 0:

@@ -198,15 +198,42 @@ def triangle_search(x: wp.array(dtype=wp.vec3d), radius: wp.array(dtype=wp.float
             cand[base + b] = v
 
 
+@wp.func
+def steps_covered(room: wp.float64, step_drift: wp.float64, cap: int):
+    """How many of the next steps (at most ``cap``) a particle that may still move ``room`` (m)
+    before its lists expire can take, drifting ``step_drift`` (m) per step: those whose drift,
+    plus one more step's as the margin for acceleration, stays within the room."""
+    if room <= step_drift * wp.float64(cap + 1):
+        if room <= step_drift:
+            return 0
+        return wp.min(cap, int(wp.floor(room / step_drift)) - 1)
+    return cap
+
+
 @wp.kernel
 def displacement_check(x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), x_build: wp.array(dtype=wp.vec3d),
-                       dt: wp.float64, limit: wp.array(dtype=wp.float64), flag: wp.array(dtype=wp.int32)):
-    """flag[0] = 1 if a particle, counting twice its next drift 2 dt |v|, moved more than limit[0]
-    (m) since the last rebuild; flag[2] = 1 if a position is not finite (flag[1] is the force
-    pass's wall-slot overflow)."""
+                       limit: wp.array(dtype=wp.float64), cap: int, flag: wp.array(dtype=wp.int32)):
+    """Lowers flag[0] to the number of steps the current lists stay valid for (at most cap),
+    flag[3] to that of lists rebuilt now, given each particle's displacement since the last
+    rebuild and its drift dt |v| at its current speed against the allowed limit[0] (m)
+    (limit[1] = dt, s); flag[2] = 1 if a position is not finite (flag[1] is the force pass's
+    wall-slot overflow)."""
     s = wp.tid()
-    moved = wp.length(x[s] - x_build[s]) + f64(2.0) * dt * wp.length(v[s])
-    if moved > limit[0]:
-        flag[0] = 1
+    step_drift = limit[1] * wp.length(v[s])
+    now = steps_covered(limit[0] - wp.length(x[s] - x_build[s]), step_drift, cap)
+    if now < flag[0]:  # read first: most threads then skip the atomic
+        wp.atomic_min(flag, 0, now)
+    fresh = steps_covered(limit[0], step_drift, cap)
+    if fresh < flag[3]:
+        wp.atomic_min(flag, 3, fresh)
     if not wp.isfinite(x[s]):
         flag[2] = 1
+
+
+@wp.kernel
+def reset_flags(cap: int, flag: wp.array(dtype=wp.int32)):
+    """Flags before the next checks: cap steps covered, no overflow, all finite."""
+    flag[0] = cap
+    flag[1] = 0
+    flag[2] = 0
+    flag[3] = cap

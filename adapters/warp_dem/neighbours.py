@@ -11,7 +11,7 @@ import numpy as np
 import warp as wp
 
 from . import kernels_neighbours as kn
-from .stepping import REBUILD_FRACTION
+from .stepping import MAX_BATCH, REBUILD_FRACTION
 
 #: the grid never has more cells than this (cells grow for sparse domains)
 MAX_CELLS = 1 << 24
@@ -69,17 +69,21 @@ class PairLists:
         self.cand_start = wp.zeros(n + 1, dtype=wp.int32, device=d)
         self.cand_tri = _grow(None, 0, wp.int32, d)
         self.x_build = wp.zeros(n, dtype=wp.vec3d, device=d)
-        self.flag = wp.zeros(3, dtype=wp.int32, device=d)
-        self.check_limit_dev = wp.zeros(1, dtype=wp.float64, device=d)
+        #: [steps the lists stay valid for, wall-slot overflow, non-finite position, steps valid if
+        #: rebuilt], as kernels_neighbours.reset_flags leaves them for the next check
+        self.flag = wp.array([MAX_BATCH, 0, 0, MAX_BATCH], dtype=wp.int32, device=d)
+        #: [displacement (m) that ends the lists' validity, dt (s)]
+        self.check_limit_dev = wp.zeros(2, dtype=wp.float64, device=d)
         self.rebuilds = 0
         self.wall_offset_build = None
 
     # -- when -----------------------------------------------------------------------------
     def set_check_limit(self, wall_shift: float, wall_speed: float, dt: float) -> None:
-        """Displacement (m) that flags a rebuild: REBUILD_FRACTION of the skin, less what the
-        walls moved since the last rebuild and may move in the next two steps."""
+        """Displacement (m) after which the lists expire: REBUILD_FRACTION of the skin, less what
+        the walls moved since the last rebuild and may move in the next two steps (moving walls
+        are stepped one step per batch)."""
         limit = REBUILD_FRACTION * self.skin - wall_shift - 2.0 * dt * wall_speed
-        self.check_limit_dev.assign(np.array([limit]))
+        self.check_limit_dev.assign(np.array([limit, dt]))
 
     # -- how ------------------------------------------------------------------------------
     def rebuild(self) -> None:

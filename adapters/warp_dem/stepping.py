@@ -1,17 +1,21 @@
-"""The kernel sequence of one Warp DEM time step, recorded for fast replay.
+"""The kernel sequence of Warp DEM time steps, recorded for fast replay.
 
 A step is two phases around the (rare) neighbour rebuild:
 
 * ``A``: half kick and drift of spheres, clump integration, clump members placed;
-* ``B``: force pass (contacts, bonds, walls), clump reduction, second half kick, and the
-  displacement check that decides whether the *next* step rebuilds.
+* ``B``: force pass (contacts, bonds, walls), clump reduction, second half kick.
 
-The check is one step ahead: it flags a rebuild when a particle has moved more than
-``REBUILD_FRACTION`` of the skin, counting twice its next drift (2 dt |v|). So the host never
-waits for the step it has just queued: it reads the flag of the previous step while the
-device runs phase A. Each phase's launches are recorded once per buffer layout (rebuilds and
-the alternating wall-contact slot sets change it) and replayed; on CUDA each phase is also
-captured as a CUDA graph.
+Steps are queued in batches: all the steps of one ``step(n)`` call, up to ``MAX_BATCH``.
+After a batch, ``C`` checks displacements: it finds how many further steps the lists stay
+valid for, counting each particle's displacement since the last rebuild plus its drift
+dt |v| per step at its current speed, and one more step's drift for acceleration, against
+``REBUILD_FRACTION`` of the skin; and how many lists rebuilt now would. The host reads the
+result once per batch, at its first step, while the device runs that step's phase A; it
+rebuilds when not even one step is covered, and makes the batch no longer than the lists
+cover. So within a batch the host never waits for the device, and with a batch of one the
+rebuilds fall where a check after every step puts them. Each phase's launches are recorded
+once per buffer layout (rebuilds and the alternating wall-contact slot sets change it) and
+replayed; on CUDA each phase is also captured as a CUDA graph.
 """
 from __future__ import annotations
 
@@ -20,9 +24,13 @@ import warp as wp
 from . import kernels_integrate as ki
 from . import kernels_neighbours as kn
 
-#: a rebuild is flagged once |x - x_build| + 2 dt |v| exceeds this fraction of the skin
-#: (half the skin is the exact bound; the rest covers a step of acceleration)
+#: lists expire once |x - x_build| plus the drift dt |v| of the steps still to take, plus one
+#: step's, exceeds this fraction of the skin (half the skin is the exact bound; the rest and
+#: the extra step cover acceleration)
 REBUILD_FRACTION = 0.45
+
+#: most steps queued between two reads of the flags
+MAX_BATCH = 32
 
 
 class Stepper:
@@ -35,7 +43,7 @@ class Stepper:
         self._cmds: dict[str, list] = {}
         self._graphs: dict[str, object] = {}
         self._seen: set[str] = set()
-        self.flag_host = wp.zeros(3, dtype=wp.int32, device="cpu", pinned=self.device.is_cuda)
+        self.flag_host = wp.array([1, 0, 0, 1], dtype=wp.int32, device="cpu", pinned=self.device.is_cuda)
         self.event = wp.Event(device=self.device) if self.device.is_cuda else None
 
     def invalidate(self) -> None:
@@ -67,20 +75,23 @@ class Stepper:
         for c in cmds:
             c.launch()
 
-    def after_b(self) -> None:
-        """Queue the copy of this step's flags to the host (and an event to wait for)."""
+    def after_batch(self) -> None:
+        """Queue the displacement check, the copy of the flags to the host (and an event to wait
+        for) and their reset."""
+        self.run("C")
         ls = self.eng.lists
         wp.copy(self.flag_host, ls.flag)
-        ls.flag.zero_()
+        wp.launch(kn.reset_flags, 1, inputs=[MAX_BATCH], outputs=[ls.flag], device=self.device)
         if self.event is not None:
             self.device.stream.record_event(self.event)
 
-    def flags(self) -> tuple[bool, bool, bool]:
-        """(rebuild next step, wall-slot overflow, non-finite) of the last completed phase B."""
+    def flags(self) -> tuple[int, bool, bool, int]:
+        """(steps the lists stay valid for, wall-slot overflow, non-finite, steps valid if
+        rebuilt) of the last completed batch."""
         if self.event is not None:
             wp.synchronize_event(self.event)
         f = self.flag_host.numpy()
-        return bool(f[0]), bool(f[1]), bool(f[2])
+        return int(f[0]), bool(f[1]), bool(f[2]), int(f[3])
 
     def flags_array(self):
         """The pending flags (for checkpoints)."""
@@ -101,6 +112,10 @@ class Stepper:
         p = eng.p
         c = eng.clumps_dev
         nc = eng.clumps.count
+        if phase == "C":
+            ls = eng.lists
+            return [rec(kn.displacement_check, n, [p.x, p.v, ls.x_build, ls.check_limit_dev, MAX_BATCH, ls.flag])] \
+                if n else []
         if phase == "A":
             if n:
                 cmds.append(rec(ki.sphere_half_step, n, [p.x, p.v, p.w, p.f, p.t, p.mass, p.radius, p.clump,
@@ -122,7 +137,4 @@ class Stepper:
             cmds.append(rec(ki.clump_second_half, nc, [c["vcm"], c["angmom"], c["omega"], c["quat"], c["moments"],
                                                        c["mass"], c["fcm"], c["tcm"], eng.dt]))
             cmds.append(rec(ki.clump_members, n, eng.member_args(set_x=False)))
-        if n:
-            ls = eng.lists
-            cmds.append(rec(kn.displacement_check, n, [p.x, p.v, ls.x_build, eng.dt, ls.check_limit_dev, ls.flag]))
         return cmds

@@ -154,3 +154,23 @@ def test_open_periodic_sides_are_reported():
     floor_only = variant(base, dem={"walls": [w for w in base.dem.walls if abs(w.normal[2]) == 1.0]})
     note = WarpDem(floor_only, "cpu").describe().splitlines()[-1]
     assert "no periodic boundaries" in note and "(x, y)" in note
+
+
+FAST_PAIR = sphere((-1.0, 0.0, 1.0), radius=0.1, velocity=(20.0, 0.0, 0.0), group="a") + \
+    sphere((1.0, 0.0, 1.0), radius=0.1, velocity=(-20.0, 0.0, 0.0), group="b")
+
+
+def test_batched_steps_keep_the_lists_valid_and_match_single_steps(device):
+    # two spheres close at 40 m/s, 4 mm per step against a 4 cm skin: a batch of up to 32 steps
+    # would outrun its lists unless its length follows the look-ahead of the displacement check
+    a = WarpDem(case(FAST_PAIR, dt=1e-4, gravity=(0, 0, 0)), device)
+    b = WarpDem(case(FAST_PAIR, dt=1e-4, gravity=(0, 0, 0)), device)
+    for _ in range(8):
+        a.step(100)
+    for _ in range(800):
+        b.step(1)
+    va, vb = a.velocities().numpy(), b.velocities().numpy()
+    e = float(a.spec.materials[0].restitution)
+    assert va[0, 0] == pytest.approx(-20.0 * e, rel=0.05)  # they met and rebounded (passing through: +20)
+    np.testing.assert_allclose(va, vb, rtol=0, atol=1e-9)
+    assert a.lists.rebuilds > 5
