@@ -33,8 +33,18 @@ REBUILD_FRACTION = 0.45
 MAX_BATCH = 32
 
 
+class _Copy:
+    """A recorded array copy (a launch-like command that a phase can hold and a graph capture)."""
+
+    def __init__(self, dst, src):
+        self.dst, self.src = dst, src
+
+    def launch(self) -> None:
+        wp.copy(self.dst, self.src)
+
+
 class Stepper:
-    """Builds, records and replays the launches of phases A and B."""
+    """Builds, records and replays the launches of phases A, B and C."""
 
     def __init__(self, eng, use_graphs: bool):
         self.eng = eng
@@ -43,6 +53,7 @@ class Stepper:
         self._cmds: dict[str, list] = {}
         self._graphs: dict[str, object] = {}
         self._seen: set[str] = set()
+        self._uncapturable: set[str] = set()
         self.flag_host = wp.array([1, 0, 0, 1], dtype=wp.int32, device="cpu", pinned=self.device.is_cuda)
         self.event = wp.Event(device=self.device) if self.device.is_cuda else None
 
@@ -61,7 +72,7 @@ class Stepper:
         cmds = self._cmds.get(key)
         if cmds is None:
             cmds = self._cmds[key] = self._record(phase)
-        if self.use_graphs and key in self._seen:  # modules are loaded: capture on the second use
+        if self.use_graphs and key in self._seen and key not in self._uncapturable:  # capture on the second use
             try:
                 with wp.ScopedCapture(device=self.device, force_module_load=False) as cap:
                     for c in cmds:
@@ -70,7 +81,7 @@ class Stepper:
                 wp.capture_launch(cap.graph)
                 return
             except Exception:  # noqa: BLE001 - capture is an optimisation; plain launches stay correct
-                self.use_graphs = False
+                self._uncapturable.add(key)
         self._seen.add(key)
         for c in cmds:
             c.launch()
@@ -79,9 +90,6 @@ class Stepper:
         """Queue the displacement check, the copy of the flags to the host (and an event to wait
         for) and their reset."""
         self.run("C")
-        ls = self.eng.lists
-        wp.copy(self.flag_host, ls.flag)
-        wp.launch(kn.reset_flags, 1, inputs=[MAX_BATCH], outputs=[ls.flag], device=self.device)
         if self.event is not None:
             self.device.stream.record_event(self.event)
 
@@ -112,10 +120,11 @@ class Stepper:
         p = eng.p
         c = eng.clumps_dev
         nc = eng.clumps.count
-        if phase == "C":
+        if phase == "C":  # one graph: the check, the flags to the host, their reset
             ls = eng.lists
-            return [rec(kn.displacement_check, n, [p.x, p.v, ls.x_build, ls.check_limit_dev, MAX_BATCH, ls.flag])] \
+            cmds = [rec(kn.displacement_check, n, [p.x, p.v, ls.x_build, ls.check_limit_dev, MAX_BATCH, ls.flag])] \
                 if n else []
+            return cmds + [_Copy(self.flag_host, ls.flag), rec(kn.reset_flags, 1, [MAX_BATCH, ls.flag])]
         if phase == "A":
             if n:
                 cmds.append(rec(ki.sphere_half_step, n, [p.x, p.v, p.w, p.f, p.t, p.mass, p.radius, p.clump,
