@@ -70,7 +70,15 @@ def lattice_positions(s: DemSpheres) -> np.ndarray:
 
 
 def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
-    """Random sequential insertion of non-overlapping spheres in the region (deterministic seed)."""
+    """Random sequential insertion of non-overlapping spheres in the region (deterministic seed).
+
+    Candidates are drawn in batches of 1024 and taken in order: each is kept unless it
+    overlaps a sphere kept before it. The tests against the spheres of earlier batches and
+    between the candidates of one batch use k-d trees, with the overlap decided as a one-by-one
+    insertion decides it (|x_i - x_j|^2 < d^2, with the nearest sphere kept so far).
+    """
+    from scipy.spatial import cKDTree
+
     lo = np.array(s.min) + s.radius
     hi = np.array(s.max) - s.radius
     if np.any(hi < lo):
@@ -80,38 +88,37 @@ def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
     target = s.count or int(s.volume_fraction * volume / v1)
     rng = np.random.default_rng(s.seed)
     d = 2.0 * s.radius
-    cell = d
-    dims = np.maximum(1, np.ceil((hi - lo) / cell).astype(int) + 1)
-    grid: dict[tuple, list[int]] = {}
     pts = np.zeros((target, 3))
     n = 0
     tries = 0
     max_tries = 200 * target + 1000
+
+    def overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.sum((a - b) ** 2, axis=-1) < d * d
+
     while n < target and tries < max_tries:
         batch = lo + rng.random((1024, 3)) * (hi - lo)
-        for p in batch:
-            tries += 1
-            c = tuple(np.minimum(((p - lo) / cell).astype(int), dims - 1))
-            ok = True
-            for dx in (-1, 0, 1):
-                for dy in (-1, 0, 1):
-                    for dz in (-1, 0, 1):
-                        for j in grid.get((c[0] + dx, c[1] + dy, c[2] + dz), ()):
-                            if np.sum((pts[j] - p) ** 2) < d * d:
-                                ok = False
-                                break
-                        if not ok:
-                            break
-                    if not ok:
-                        break
-                if not ok:
-                    break
-            if ok:
-                pts[n] = p
-                grid.setdefault(c, []).append(n)
-                n += 1
-                if n == target:
-                    break
+        free = np.ones(len(batch), dtype=bool)
+        if n:  # the nearest sphere kept so far decides
+            dist, j = cKDTree(pts[:n]).query(batch, distance_upper_bound=d * (1.0 + 1e-9))
+            close = np.isfinite(dist)
+            free[close] = ~overlaps(pts[j[close]], batch[close])
+        cand = np.nonzero(free)[0]
+        earlier: dict[int, list[int]] = {}  # candidate -> earlier candidates of the batch it overlaps
+        for a, b in cKDTree(batch[cand]).query_pairs(r=d * (1.0 + 1e-9)):
+            i, j = sorted((int(cand[a]), int(cand[b])))
+            if overlaps(batch[i], batch[j]):
+                earlier.setdefault(j, []).append(i)
+        kept = np.zeros(len(batch), dtype=bool)
+        tries += len(batch)
+        for i in cand:
+            if any(kept[j] for j in earlier.get(int(i), ())):
+                continue
+            kept[i] = True
+            pts[n] = batch[i]
+            n += 1
+            if n == target:
+                break
     if n < target:
         raise CaseError(f"{path}.count", f"only {n} of {target} spheres fit by random insertion; "
                         "lower count/volume_fraction or enlarge the region")
