@@ -15,6 +15,8 @@ import html
 import importlib
 import json
 import math
+import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -75,25 +77,40 @@ def sample_interval(case, given: float | None) -> float:
     return steps * case.dem.dt
 
 
-def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float, quiet: bool = False) -> dict:
+def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float, quiet: bool = False,
+            jobs: int = 1) -> dict:
+    """Trajectories of the runs, by label. With ``jobs`` > 1, up to that many runs on engines that
+    compute in their own processes (LIGGGHTS) go at once, each from a thread, while the Warp DEM
+    runs go one after another in this one."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from sphdem.adapters.dem_simulation import record_trajectory
 
-    out = {}
-    for r in runs:
+    def one(r: Run):
         if not quiet:
             print(f"  running {case.case.name} on {r.label} ...", flush=True)
         c = r.modify(case) if r.modify else case
-        out[r.label] = record_trajectory(c, r.engine, device, work_dir / r.label, interval, label=r.label,
-                                         representation=r.representation)
-    return out
+        # a folder name LIGGGHTS reads safely ('#' starts a comment in its input)
+        folder = work_dir / re.sub(r"[^A-Za-z0-9_.-]", "_", r.label)
+        return record_trajectory(c, r.engine, device, folder, interval, label=r.label,
+                                 representation=r.representation)
+
+    apart = [r for r in runs if r.engine != "warp_dem"] if jobs > 1 else []
+    with ThreadPoolExecutor(max_workers=max(1, min(jobs, len(apart)))) as pool:
+        pending = {r.label: pool.submit(one, r) for r in apart}
+        out = {r.label: one(r) for r in runs if r.label not in pending}
+        out.update({label: f.result() for label, f in pending.items()})
+    return {r.label: out[r.label] for r in runs}
 
 
 def run_case(source: str, runs: list[Run] | None, device: str, out_dir: Path, quick: bool = False,
              trajectories: dict | None = None, reference: str = "liggghts", interval: float | None = None,
-             save_trajectories: bool = False, tolerance: float = 0.03, quiet: bool = False) -> Report:
+             save_trajectories: bool = False, tolerance: float = 0.03, quiet: bool = False,
+             jobs: int = 1) -> Report:
     """Cross-check one case (a shipped name or a case file); writes its report into out_dir.
 
-    ``runs`` None takes the shipped case's own runs (Warp DEM and LIGGGHTS for a case file).
+    ``runs`` None takes the shipped case's own runs (Warp DEM and LIGGGHTS for a case file);
+    ``jobs``: LIGGGHTS runs at once (see :func:`collect`).
     """
     from sphdem.case import load
 
@@ -110,7 +127,7 @@ def run_case(source: str, runs: list[Run] | None, device: str, out_dir: Path, qu
         raise InputError(f"{source}: the case has no [dem] section to cross-check")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    trajs = collect(case, runs, device, out_dir / "runs", sample_interval(case, interval), quiet)
+    trajs = collect(case, runs, device, out_dir / "runs", sample_interval(case, interval), quiet, jobs)
     trajs.update(trajectories or {})
     if reference not in trajs:
         raise InputError(f"--reference: no code labelled {reference!r} (have: {', '.join(trajs)})")
@@ -143,7 +160,7 @@ def validation_run(name: str, quick: bool, device: str, work_dir: Path):
     """ValidationCase.run of a shipped cross-check: the report's metrics as a CaseResult."""
     from sphdem.validation.metrics import CaseResult
 
-    rep = run_case(name, None, device, Path(work_dir), quick=quick, quiet=True)
+    rep = run_case(name, None, device, Path(work_dir), quick=quick, quiet=True, jobs=os.cpu_count() or 1)
     return CaseResult(metrics=rep.metrics, plots=rep.plots, notes=rep.notes)
 
 
@@ -189,15 +206,36 @@ def spread_run() -> Run:
     return Run(SPREAD, "warp_dem", modify=modify)
 
 
+#: what separates a run's label from its realisation number (``liggghts#3``)
+REALISATION = "#"
+
+
+def realisation_runs(engine: str, count: int, reseed: Callable) -> list[Run]:
+    """``count`` runs of ``engine`` on realisations of a chaotic case: the first on the case as
+    written, the k-th (k >= 1) on ``reseed(case, k)`` (another random start). They are labelled
+    ENGINE, ENGINE#2, ...; :func:`compare_bulk` compares their mean with the reference's."""
+    runs = [Run(engine, engine)]
+    for k in range(1, count):
+        runs.append(Run(f"{engine}{REALISATION}{k + 1}", engine, modify=lambda case, k=k: reseed(case, k)))
+    return runs
+
+
+def ensemble_of(label: str) -> str:
+    return label.split(REALISATION, 1)[0]
+
+
 def compare_bulk(measured: dict, reference: str, tolerances: dict, units: dict, scale: float, what: str,
                  full_size_only: tuple = ()):
     """Metrics 'code vs reference' of bulk measures of a chaotic case, and notes on their spread.
 
-    ``scale`` >= 1 widens the tolerances of a small variant: a bulk measure averages over the
-    particles, so its chaotic noise grows as 1/sqrt(N) and a variant with N_quick particles
-    gets the full case's tolerance times sqrt(N_full / N_quick). With a SPREAD run the notes
-    give the difference between the two Warp DEM realisations, a sample of that noise.
-    Measures in ``full_size_only`` are noted, not checked, in a small variant (scale > 1).
+    Realisations of one code (labels CODE, CODE#2, ...; :func:`realisation_runs`) are averaged
+    and their mean is what is compared; the notes give each measure's scatter over them and the
+    standard error of the difference of the means. ``scale`` >= 1 widens the tolerances of a
+    small variant: a bulk measure averages over the particles, so its chaotic noise grows as
+    1/sqrt(N) and a variant with N_quick particles gets the full case's tolerance times
+    sqrt(N_full / N_quick). With a SPREAD run the notes give the difference between the two
+    Warp DEM realisations, a sample of that noise. Measures in ``full_size_only`` are noted,
+    not checked, in a small variant (scale > 1).
     """
     from sphdem.validation.metrics import Metric
 
@@ -205,20 +243,41 @@ def compare_bulk(measured: dict, reference: str, tolerances: dict, units: dict, 
     if SPREAD in measured and "warp_dem" in measured:
         spread = {k: abs(measured[SPREAD][k] - measured["warp_dem"][k]) / max(abs(measured["warp_dem"][k]), 1e-300)
                   for k in tolerances}
-    metrics, notes = [], []
+    groups: dict[str, list[dict]] = {}
     for label, vals in measured.items():
-        if label in (reference, SPREAD):
+        groups.setdefault(ensemble_of(label), []).append(vals)
+    mean = {g: {k: float(np.mean([v[k] for v in m])) for k in tolerances} for g, m in groups.items()}
+    # standard error of each ensemble's mean (nan for a single realisation)
+    sem = {g: {k: float(np.std([v[k] for v in m], ddof=1) / math.sqrt(len(m))) if len(m) > 1 else math.nan
+               for k in tolerances} for g, m in groups.items()}
+    metrics, notes = [], []
+    for g, members in groups.items():
+        if len(members) > 1:
+            notes.append(f"{g}: {len(members)} realisations; scatter (standard deviation over them / mean): " +
+                         ", ".join(f"{k} {sem[g][k] * math.sqrt(len(members)) / abs(mean[g][k]):.2%}"
+                                   for k in tolerances))
+    ref = mean[reference]
+    n_ref = len(groups[reference])
+    for g, vals in mean.items():
+        if g in (reference, SPREAD):
             continue
+        n = len(groups[g])
         for key, tol in tolerances.items():
+            diff = abs(vals[key] - ref[key]) / abs(ref[key])
+            if n > 1 or n_ref > 1:
+                se = math.sqrt(np.nansum([sem[g][key] ** 2, sem[reference][key] ** 2])) / abs(ref[key])
+                notes.append(f"{g} vs {reference}: {key} means differ by {diff:.2%} +- {se:.2%} (one standard "
+                             f"error, {n} and {n_ref} realisations)")
             if scale > 1.0 and key in full_size_only:
-                ref = measured[reference][key]
-                notes.append(f"{label} vs {reference}: {key} {vals[key]:.6g} against {ref:.6g} "
-                             f"({abs(vals[key] - ref) / abs(ref):.2%}; checked only at full size)")
+                notes.append(f"{g} vs {reference}: {key} {vals[key]:.6g} against {ref[key]:.6g} "
+                             f"({diff:.2%}; checked only at full size)")
                 continue
             src = f"{reference} on the same case ({what})"
+            if n > 1 or n_ref > 1:
+                src += f"; means of {n} and {n_ref} realisations"
             if scale > 1.0:
                 src += f"; small variant: tolerance {tol:g} x sqrt(N_full / N) = {tol * scale:.3g}"
-            metrics.append(Metric(f"{label} vs {reference}: {key}", vals[key], measured[reference][key], tol * scale,
+            metrics.append(Metric(f"{g} vs {reference}: {key}", vals[key], ref[key], tol * scale,
                                   unit=units.get(key, ""), source=src))
     if spread:
         notes.append("chaotic spread (warp_dem against the same run with dt x (1 + 1e-9)): " +
@@ -356,6 +415,8 @@ def add_arguments(parser):
     parser.add_argument("--device", choices=["cpu", "cuda"], default=None, help="Warp device")
     parser.add_argument("--out", default="out/crosscheck", help="report folder (one sub-folder per case)")
     parser.add_argument("--save-trajectories", action="store_true", help="also write each code's trajectory")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                        help="LIGGGHTS runs at once (each in its own process; default: the CPU count)")
     parser.add_argument("--export-initial", metavar="FILE", default=None,
                         help="write the case's initial particles as a one-sample trajectory and stop")
 
@@ -395,6 +456,8 @@ def main(args) -> int:
         print(f"initial particles of {args.cases[0]} written to {path}")
         return 0
     device = args.device or default_device()
+    if args.jobs < 1:
+        raise InputError(f"--jobs: must be at least 1, got {args.jobs}")
     known = {"warp_dem", "liggghts"}
     runs = None
     if args.engines is not None:
@@ -409,7 +472,8 @@ def main(args) -> int:
         name = shipped(source).name if shipped(source) else Path(source).stem
         out = Path(args.out) / name
         rep = run_case(source, runs, device, out, quick=args.quick, trajectories=extra, reference=args.reference,
-                       interval=args.interval, save_trajectories=args.save_trajectories, tolerance=args.tolerance)
+                       interval=args.interval, save_trajectories=args.save_trajectories, tolerance=args.tolerance,
+                       jobs=args.jobs)
         ok = all(m.passed for m in rep.metrics) and bool(rep.metrics)
         failed += not ok
         print(f"{name}: {'pass' if ok else 'FAIL'} ({sum(m.passed for m in rep.metrics)}/{len(rep.metrics)} "

@@ -124,3 +124,34 @@ def test_export_initial_particles(tmp_path):
     assert cli(["crosscheck", "dem", "dem_stone", "--export-initial", str(out)]) == 0
     t = Trajectory.load(out)
     assert t.position.shape == (1, 4, 3) and list(t.body) == [0, 0, 0, 0]
+
+
+def test_realisations_are_averaged_before_the_codes_are_compared():
+    from sphdem.crosscheck import compare_bulk, realisation_runs
+
+    runs = realisation_runs("liggghts", 3, lambda case, k: (case, k))
+    assert [r.label for r in runs] == ["liggghts", "liggghts#2", "liggghts#3"]
+    assert runs[0].modify is None and runs[2].modify("c") == ("c", 2)
+    # single realisations of "a" differ by up to 9 %, the means by 1 %
+    measured = {"warp_dem": {"a": 1.04}, "warp_dem#2": {"a": 0.96}, "liggghts": {"a": 1.03}, "liggghts#2": {"a": 0.95}}
+    metrics, notes = compare_bulk(measured, "liggghts", {"a": 0.02}, {}, 1.0, "test")
+    assert len(metrics) == 1 and metrics[0].name == "warp_dem vs liggghts: a"
+    assert metrics[0].value == pytest.approx(1.00) and metrics[0].reference == pytest.approx(0.99)
+    assert metrics[0].passed
+    assert any("2 and 2 realisations" in n for n in notes)
+
+
+@pytest.mark.liggghts
+def test_liggghts_runs_at_once_give_what_they_give_one_after_another(tmp_path):
+    from sphdem.case import load
+    from sphdem.crosscheck import collect, shipped
+
+    check = shipped("dem_impact")
+    case = load(check.case_file(True))
+    runs = [Run("liggghts", "liggghts"), Run("warp_dem", "warp_dem"), Run("liggghts#2", "liggghts")]
+    apart = collect(case, runs, "cpu", tmp_path / "a", 1e-3, quiet=True, jobs=2)
+    alone = collect(case, runs[:2], "cpu", tmp_path / "b", 1e-3, quiet=True, jobs=1)
+    assert list(apart) == ["liggghts", "warp_dem", "liggghts#2"]
+    for label in ("liggghts", "liggghts#2"):
+        np.testing.assert_array_equal(apart[label].position, alone["liggghts"].position)
+    np.testing.assert_array_equal(apart["warp_dem"].position, alone["warp_dem"].position)

@@ -9,11 +9,12 @@ After the rain has settled, averaged over the last ``AVERAGE`` seconds:
   dashpot force is nil, so any code with the linear law gives the same measure from
   positions alone.
 Granular settling is chaotic: the codes agree in distribution, not particle by particle, so
-these are bulk measures, compared between each code and LIGGGHTS; a second Warp DEM run
-with dt changed by 1e-9 shows their chaotic spread (sphdem.crosscheck.compare_bulk). The
-quick variant (2 500 spheres) checks them with tolerances x sqrt(20 000 / 2 500) and only
-notes the side-wall pressure: with ~600 wall contacts its realisation-to-realisation scatter
-is ~5-10 % (measured), far above any tolerance worth asserting.
+these are bulk measures, and the full case compares their means over REALISATIONS random
+starts (the packing seed + k) on each code (sphdem.crosscheck.compare_bulk): one realisation
+of the side-wall pressure scatters by a few per cent, as much as the tolerance. The quick
+variant (2 500 spheres, one realisation each) checks them with tolerances x sqrt(20 000 /
+2 500) and only notes the side-wall pressure: with ~600 wall contacts its scatter is ~5-10 %
+(measured), far above any tolerance worth asserting.
 """
 from __future__ import annotations
 
@@ -21,10 +22,22 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.crosscheck import CrossCheck, Run, compare_bulk, kinetic_energy, plot_series, spread_run, validation_run
+from sphdem.crosscheck import (CrossCheck, Run, compare_bulk, ensemble_of, kinetic_energy, plot_series,
+                               realisation_runs, validation_run)
 from sphdem.validation.metrics import ValidationCase
 
 AVERAGE = 0.3  # s
+
+#: random starts per code in the full case
+REALISATIONS = 8
+
+
+def reseed(case, k: int):
+    """The case with every packed sphere group's seed moved on by k: another random start."""
+    import dataclasses
+
+    spheres = [dataclasses.replace(g, seed=g.seed + k) for g in case.dem.spheres]
+    return dataclasses.replace(case, dem=dataclasses.replace(case.dem, spheres=spheres))
 
 
 def box_of(case):
@@ -101,6 +114,7 @@ def analyse(trajs: dict, case, reference: str):
 
 
 def plots(trajs: dict, case, out_dir: Path):
+    trajs = {k: t for k, t in trajs.items() if ensemble_of(k) == k}  # the first realisation of each code
     p1 = plot_series(out_dir / "settling_kinetic_energy.png", "settling: kinetic energy", "time (s)", "KE (J)",
                      {k: (t.time, kinetic_energy(t)) for k, t in trajs.items()})
     lo, hi, _ = box_of(case)
@@ -118,7 +132,9 @@ def plots(trajs: dict, case, out_dir: Path):
 
 
 CROSSCHECK = CrossCheck(name="dem_settling", title="DEM: settling of a bed of spheres in a box",
-                        folder=Path(__file__).parent, runs=[Run("warp_dem", "warp_dem"), Run("liggghts", "liggghts"), spread_run()],
+                        folder=Path(__file__).parent,
+                        runs=realisation_runs("warp_dem", REALISATIONS, reseed)
+                        + realisation_runs("liggghts", REALISATIONS, reseed),
                         quick_runs=[Run("warp_dem", "warp_dem"), Run("liggghts", "liggghts")],
                         analyse=analyse, plots=plots, interval=0.02)
 
