@@ -5,15 +5,16 @@ A step is two phases around the (rare) neighbour rebuild:
 * ``A``: half kick and drift of spheres, clump integration, clump members placed;
 * ``B``: force pass (contacts, bonds, walls), clump reduction, second half kick.
 
-Steps are queued in batches: all the steps of one ``step(n)`` call, up to ``MAX_BATCH``.
-After a batch, ``C`` checks displacements: it finds how many further steps the lists stay
-valid for, counting each particle's displacement since the last rebuild plus its drift
-dt |v| per step at its current speed, and one more step's drift for acceleration, against
-``REBUILD_FRACTION`` of the skin; and how many lists rebuilt now would. The host reads the
-result once per batch, at its first step, while the device runs that step's phase A; it
-rebuilds when not even one step is covered, and makes the batch no longer than the lists
-cover. So within a batch the host never waits for the device, and with a batch of one the
-rebuilds fall where a check after every step puts them. Each phase's launches are recorded
+Steps are queued in batches of up to ``MAX_BATCH``. After a batch, ``C`` checks
+displacements: it finds how many further steps the lists stay valid for, counting each
+particle's displacement since the last rebuild plus its drift dt |v| per step at its current
+speed, and one more step's drift for acceleration, against ``REBUILD_FRACTION`` of the skin;
+and how many lists rebuilt now would. The host reads the result once per batch, at the next
+step, while the device runs that step's phase A; it rebuilds when not even one step is
+covered, and ends the next batch where the lists stop being covered (one step while walls
+move). Batches do not end
+with a ``step(n)`` call, so the run is the same however its steps are split into calls;
+within a batch the host never waits for the device. Each phase's launches are recorded
 once per buffer layout (rebuilds and the alternating wall-contact slot sets change it) and
 replayed; on CUDA each phase is also captured as a CUDA graph.
 """

@@ -160,17 +160,25 @@ FAST_PAIR = sphere((-1.0, 0.0, 1.0), radius=0.1, velocity=(20.0, 0.0, 0.0), grou
     sphere((1.0, 0.0, 1.0), radius=0.1, velocity=(-20.0, 0.0, 0.0), group="b")
 
 
-def test_batched_steps_keep_the_lists_valid_and_match_single_steps(device):
+def test_batched_steps_keep_the_lists_valid_however_the_steps_are_called(device):
     # two spheres close at 40 m/s, 4 mm per step against a 4 cm skin: a batch of up to 32 steps
     # would outrun its lists unless its length follows the look-ahead of the displacement check
-    a = WarpDem(case(FAST_PAIR, dt=1e-4, gravity=(0, 0, 0)), device)
-    b = WarpDem(case(FAST_PAIR, dt=1e-4, gravity=(0, 0, 0)), device)
+    runs = [WarpDem(case(FAST_PAIR, dt=1e-4, gravity=(0, 0, 0)), device) for _ in range(3)]
     for _ in range(8):
-        a.step(100)
+        runs[0].step(100)
     for _ in range(800):
-        b.step(1)
-    va, vb = a.velocities().numpy(), b.velocities().numpy()
+        runs[1].step(1)
+    rng = np.random.default_rng(3)
+    left = 800
+    while left:  # calls of 1-40 steps, ending anywhere in a batch
+        k = min(left, int(rng.integers(1, 41)))
+        runs[2].step(k)
+        left -= k
+    a = runs[0]
+    va = a.velocities().numpy()
     e = float(a.spec.materials[0].restitution)
     assert va[0, 0] == pytest.approx(-20.0 * e, rel=0.05)  # they met and rebounded (passing through: +20)
-    np.testing.assert_allclose(va, vb, rtol=0, atol=1e-9)
+    for b in runs[1:]:  # the same run, bit for bit, with the same rebuilds
+        assert np.array_equal(state(a), state(b))
+        assert b.lists.rebuilds == a.lists.rebuilds
     assert a.lists.rebuilds > 5
