@@ -77,29 +77,54 @@ def sample_interval(case, given: float | None) -> float:
     return steps * case.dem.dt
 
 
+def _record(case, engine: str, device: str, folder: Path, interval: float, label: str, representation):
+    from sphdem.adapters.dem_simulation import record_trajectory
+
+    return record_trajectory(case, engine, device, folder, interval, label=label, representation=representation)
+
+
+def _warp_on_cpu(device: str | None) -> bool:
+    if device is not None:
+        return str(device).startswith("cpu")
+    import warp as wp
+
+    wp.init()
+    return not wp.is_cuda_available()
+
+
 def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float, quiet: bool = False,
             jobs: int = 1) -> dict:
-    """Trajectories of the runs, by label. With ``jobs`` > 1, up to that many runs on engines that
-    compute in their own processes (LIGGGHTS) go at once, each from a thread, while the Warp DEM
-    runs go one after another in this one."""
-    from concurrent.futures import ThreadPoolExecutor
+    """Trajectories of the runs, by label. With ``jobs`` > 1, up to that many runs go at once:
+    LIGGGHTS computes in its own processes, Warp DEM on the CPU each run in a worker process
+    (its CPU kernels use one core); Warp DEM on CUDA runs one run after another in this one."""
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+    from multiprocessing import get_context
 
-    from sphdem.adapters.dem_simulation import record_trajectory
+    warp_apart = jobs > 1 and _warp_on_cpu(device)
+    apart = [r for r in runs if r.engine != "warp_dem" or warp_apart] if jobs > 1 else []
+    workers = max(1, min(jobs, len(apart)))
+    procs = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) \
+        if warp_apart and any(r.engine == "warp_dem" for r in apart) else None
 
     def one(r: Run):
         if not quiet:
             print(f"  running {case.case.name} on {r.label} ...", flush=True)
         c = r.modify(case) if r.modify else case
         # a folder name LIGGGHTS reads safely ('#' starts a comment in its input)
-        folder = work_dir / re.sub(r"[^A-Za-z0-9_.-]", "_", r.label)
-        return record_trajectory(c, r.engine, device, folder, interval, label=r.label,
-                                 representation=r.representation)
+        args = (c, r.engine, device, work_dir / re.sub(r"[^A-Za-z0-9_.-]", "_", r.label), interval, r.label,
+                r.representation)
+        if procs is not None and r.engine == "warp_dem":
+            return procs.submit(_record, *args).result()
+        return _record(*args)
 
-    apart = [r for r in runs if r.engine != "warp_dem"] if jobs > 1 else []
-    with ThreadPoolExecutor(max_workers=max(1, min(jobs, len(apart)))) as pool:
-        pending = {r.label: pool.submit(one, r) for r in apart}
-        out = {r.label: one(r) for r in runs if r.label not in pending}
-        out.update({label: f.result() for label, f in pending.items()})
+    try:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            pending = {r.label: pool.submit(one, r) for r in apart}
+            out = {r.label: one(r) for r in runs if r.label not in pending}
+            out.update({label: f.result() for label, f in pending.items()})
+    finally:
+        if procs is not None:
+            procs.shutdown(cancel_futures=True)
     return {r.label: out[r.label] for r in runs}
 
 
@@ -110,7 +135,7 @@ def run_case(source: str, runs: list[Run] | None, device: str, out_dir: Path, qu
     """Cross-check one case (a shipped name or a case file); writes its report into out_dir.
 
     ``runs`` None takes the shipped case's own runs (Warp DEM and LIGGGHTS for a case file);
-    ``jobs``: LIGGGHTS runs at once (see :func:`collect`).
+    ``jobs``: runs at once (see :func:`collect`).
     """
     from sphdem.case import load
 
@@ -416,7 +441,7 @@ def add_arguments(parser):
     parser.add_argument("--out", default="out/crosscheck", help="report folder (one sub-folder per case)")
     parser.add_argument("--save-trajectories", action="store_true", help="also write each code's trajectory")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                        help="LIGGGHTS runs at once (each in its own process; default: the CPU count)")
+                        help="runs at once: LIGGGHTS, and Warp DEM on the CPU, each in its own process (default: the CPU count)")
     parser.add_argument("--export-initial", metavar="FILE", default=None,
                         help="write the case's initial particles as a one-sample trajectory and stop")
 

@@ -20,6 +20,9 @@ class CaseError(InputError):
         where = f"{source}: " if source else ""
         super().__init__(f"{where}{key}: {reason}")
 
+    def __reduce__(self):  # pickled whole: raised in a worker process, re-raised in the caller
+        return (type(self), (self.key, self.reason, self.source))
+
     def with_source(self, source: str) -> "CaseError":
         return CaseError(self.key, self.reason, source)
 
@@ -46,3 +49,6 @@ class SimulationAborted(RuntimeError):
         if len(particles) > 10:
             lines.append(f"  ... and {len(particles) - 10} more")
         super().__init__("\n".join(lines))
+
+    def __reduce__(self):  # pickled whole: raised in a worker process, re-raised in the caller
+        return (type(self), (self.reason, self.time, self.step, self.particles))

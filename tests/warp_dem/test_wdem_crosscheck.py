@@ -142,16 +142,20 @@ def test_realisations_are_averaged_before_the_codes_are_compared():
 
 
 @pytest.mark.liggghts
-def test_liggghts_runs_at_once_give_what_they_give_one_after_another(tmp_path):
+def test_runs_at_once_give_what_they_give_one_after_another(tmp_path):
+    # with jobs > 1 on the CPU, LIGGGHTS runs from threads and Warp DEM runs in worker processes
     from sphdem.case import load
     from sphdem.crosscheck import collect, shipped
 
     check = shipped("dem_impact")
     case = load(check.case_file(True))
-    runs = [Run("liggghts", "liggghts"), Run("warp_dem", "warp_dem"), Run("liggghts#2", "liggghts")]
+    runs = [Run("liggghts", "liggghts"), Run("warp_dem", "warp_dem"), Run("liggghts#2", "liggghts"),
+            Run("warp_dem#2", "warp_dem")]
     apart = collect(case, runs, "cpu", tmp_path / "a", 1e-3, quiet=True, jobs=2)
     alone = collect(case, runs[:2], "cpu", tmp_path / "b", 1e-3, quiet=True, jobs=1)
-    assert list(apart) == ["liggghts", "warp_dem", "liggghts#2"]
-    for label in ("liggghts", "liggghts#2"):
-        np.testing.assert_array_equal(apart[label].position, alone["liggghts"].position)
-    np.testing.assert_array_equal(apart["warp_dem"].position, alone["warp_dem"].position)
+    assert list(apart) == ["liggghts", "warp_dem", "liggghts#2", "warp_dem#2"]
+    for label in ("liggghts", "warp_dem"):
+        for again in (label, f"{label}#2"):
+            assert apart[again].code == again
+            np.testing.assert_array_equal(apart[again].position, alone[label].position)
+            np.testing.assert_array_equal(apart[again].velocity, alone[label].velocity)
