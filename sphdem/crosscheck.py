@@ -77,12 +77,6 @@ def sample_interval(case, given: float | None) -> float:
     return steps * case.dem.dt
 
 
-def _record(case, engine: str, device: str, folder: Path, interval: float, label: str, representation):
-    from sphdem.adapters.dem_simulation import record_trajectory
-
-    return record_trajectory(case, engine, device, folder, interval, label=label, representation=representation)
-
-
 def _warp_on_cpu(device: str | None) -> bool:
     if device is not None:
         return str(device).startswith("cpu")
@@ -100,6 +94,8 @@ def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float,
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
     from multiprocessing import get_context
 
+    from sphdem.adapters.dem_simulation import record_trajectory
+
     warp_apart = jobs > 1 and _warp_on_cpu(device)
     apart = [r for r in runs if r.engine != "warp_dem" or warp_apart] if jobs > 1 else []
     workers = max(1, min(jobs, len(apart)))
@@ -111,11 +107,11 @@ def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float,
             print(f"  running {case.case.name} on {r.label} ...", flush=True)
         c = r.modify(case) if r.modify else case
         # a folder name LIGGGHTS reads safely ('#' starts a comment in its input)
-        args = (c, r.engine, device, work_dir / re.sub(r"[^A-Za-z0-9_.-]", "_", r.label), interval, r.label,
-                r.representation)
+        args = (c, r.engine, device, work_dir / re.sub(r"[^A-Za-z0-9_.-]", "_", r.label), interval)
+        kw = {"label": r.label, "representation": r.representation}
         if procs is not None and r.engine == "warp_dem":
-            return procs.submit(_record, *args).result()
-        return _record(*args)
+            return procs.submit(record_trajectory, *args, **kw).result()
+        return record_trajectory(*args, **kw)
 
     try:
         with ThreadPoolExecutor(max_workers=workers) as pool:

@@ -47,10 +47,10 @@ class WarpDem(DemEngine):
         self._n = n
         self._dt = float(spec.dt)
         self._step = 0
-        #: step after which the last displacement check was queued, whether its flags are
-        #: still unread, and the step after which the next one is due (the schedule depends
-        #: only on the run, not on how the steps are split into step(n) calls)
-        self._check_step, self._check_pending, self._check_due = 0, True, 0
+        #: step after which the last displacement check was queued (its flags are read at the
+        #: step after it) and the step after which the next one is due: the schedule depends
+        #: only on the run, not on how the steps are split into step(n) calls
+        self._check_step, self._check_due = 0, 0
         self.ids = parts.ids
         self.group = parts.group
         self.group_names = parts.group_names
@@ -149,13 +149,13 @@ class WarpDem(DemEngine):
             if self.walls.moving:
                 self._update_walls(self.time)
                 self._set_check_limit()
-            if self._check_pending:  # the last check's flags, read while this step's phase A runs
+            if self._step == self._check_step + 1:  # the last check's flags, read while phase A runs
                 self._read_flags()
             self.stepper.run("B")
             self.slot_parity ^= 1
             if self._step >= self._check_due:
                 self.stepper.after_batch()
-                self._check_step, self._check_pending = self._step, True
+                self._check_step = self._step
 
     def frame_fields(self) -> dict[str, np.ndarray]:
         inv = self.inv.numpy()
@@ -173,7 +173,7 @@ class WarpDem(DemEngine):
             st[f"slot_{k}"] = a.numpy()
         st["slot_force"] = self.slot_shared["force"].numpy()
         st["flags"] = self.stepper.flags_array()
-        st["check"] = np.array([self._check_step, int(self._check_pending), self._check_due])
+        st["check"] = np.array([self._check_step, self._check_due])
         for k in CLUMP_STATE:
             st[f"clump_{k}"] = self.clumps_dev[k].numpy()
         st.update({f"lists_{k}": v for k, v in self.lists.state().items()})
@@ -192,8 +192,7 @@ class WarpDem(DemEngine):
         self.slot_shared["force"].assign(state["slot_force"])
         self.stepper.set_flags(state["flags"])
         # checkpoints from before the schedule was saved were written with a check just queued
-        check = state.get("check", (self._step, 1, self._step))
-        self._check_step, self._check_pending, self._check_due = int(check[0]), bool(check[1]), int(check[2])
+        self._check_step, self._check_due = (int(c) for c in state.get("check", (self._step, self._step)))
         for k in CLUMP_STATE:
             self.clumps_dev[k].assign(state[f"clump_{k}"])
         self.lists.restore({k[len("lists_"):]: v for k, v in state.items() if k.startswith("lists_")})
@@ -240,7 +239,6 @@ class WarpDem(DemEngine):
         """Act on the last check (abort, rebuild) and schedule the next one: after as many steps
         as the lists cover from the check on, at most MAX_BATCH (1 while walls move)."""
         covered, overflow, bad, covered_fresh = self.stepper.flags()
-        self._check_pending = False
         if overflow:
             raise SimulationAborted(f"a particle touched more than {WALL_SLOTS} wall features at once",
                                     self.time, self._step, [])
