@@ -35,10 +35,13 @@ def add_arguments(parser):
                         "comma list")
     parser.add_argument("--graph", default="off", help="CUDA graphs ([coupling].cuda_graph) for both the SPH step "
                         "alone and the coupled steps: off, on, or off,on")
+    parser.add_argument("--porous-pressure", default="volume", help="[coupling].porous_pressure of the bed: volume, "
+                        "density, or both (comma list)")
     parser.add_argument("--steps", type=int, default=20, help="timed steps")
 
 
-def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1, graph: bool = True):
+def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1, graph: bool = True,
+             porous_pressure: str = "volume"):
     """The benchmark dam break with a lattice bed of ~n_spheres of diameter dp under its water column."""
     base = load(SPH_CASE)
     d = dp
@@ -49,7 +52,8 @@ def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1, grap
               materials=[DemMaterial(name="rock", density=2650.0, stiffness_normal=1.0e3)],
               spheres=[DemSpheres(group="bed", material="rock", radius=d / 2, arrangement="lattice",
                                   min=(0.0, 0.0, 0.0), max=(length, width, layers * d))])
-    coupling = Coupling(support=2.5 * d, porosity_min=0.3, sph_steps_per_exchange=per_exchange, cuda_graph=graph)
+    coupling = Coupling(support=2.5 * d, porosity_min=0.3, sph_steps_per_exchange=per_exchange, cuda_graph=graph,
+                        porous_pressure=porous_pressure)
     sph = dataclasses.replace(base.sph, dp=dp, dt=1.0e-5)
     return dataclasses.replace(base, sph=sph, dem=dem, coupling=coupling)
 
@@ -127,21 +131,22 @@ def main(args) -> int:
 
     device = args.device or default_device()
     print(f"sphdem bench coupled on {device} ({wp.get_device(device).name}), warp {wp.config.version}")
-    print(f"{'engine':>9} {'SPH':>9} {'DEM':>7} {'exch':>5} {'graph':>5} {'SPH alone':>10} {'coupled':>9} {'added':>7} "
+    print(f"{'engine':>9} {'SPH':>9} {'DEM':>7} {'exch':>5} {'graph':>5} {'pressure':>8} {'SPH alone':>10} "
+          f"{'coupled':>9} {'added':>7} "
           f"{'coupler':>8} {'exchange':>9} {'DEM step':>9}   (ms per SPH step)")
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
         for engine in args.engine.split(","):
             for graph in graph_modes(args.graph, device):
                 t_alone = None
-                for per in (int(p) for p in args.exchange.split(",")):
-                    case = bed_case(args.dp, args.spheres, engine, per, graph)
+                for per, form in ((int(p), f) for p in args.exchange.split(",") for f in args.porous_pressure.split(",")):
+                    case = bed_case(args.dp, args.spheres, engine, per, graph, form)
                     if t_alone is None:
                         t_alone, n_sph = sph_alone(case, device, args.steps, graph)
-                    t = time_case(case, device, work / f"{engine}_{per}_{int(graph)}", args.steps, args.steps)
+                    t = time_case(case, device, work / f"{engine}_{per}_{int(graph)}_{form}", args.steps, args.steps)
                     if t is None:
                         break
-                    print(f"{engine:>9} {n_sph:>9d} {t['n_dem']:>7d} {per:>5d} {'on' if graph else 'off':>5} "
+                    print(f"{engine:>9} {n_sph:>9d} {t['n_dem']:>7d} {per:>5d} {'on' if graph else 'off':>5} {form:>8} "
                           f"{t_alone:>10.3f} {t['step']:>9.3f} {100 * (t['step'] / t_alone - 1):>6.1f}% "
                           f"{t['coupler']:>8.3f} {t['exchange']:>9.3f} {t['dem']:>9.3f}", flush=True)
     finally:

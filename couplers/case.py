@@ -32,6 +32,11 @@ class Coupling:
     porosity_smoothing: Literal["none", "shepard"] = key(
         "none", doc="shepard: average the fluid particles' porosity once more over the SPH support (a "
         "porosity varying on scales the fluid particles can follow; needed in coarse beds, see docs/coupling.md)")
+    porous_pressure: Literal["volume", "density"] = key(
+        "volume", doc="pressure term and continuity of the fluid in permeable coupling: volume = "
+        "-(1/rho*_a) sum V_b (p_a + p_b) grad W with rho*_a sum V_b v_ab . grad W (Colagrossi-Landrini; consistent "
+        "where the superficial density eps rho jumps at a bed's surface, water at rest stays at rest); density = "
+        "the symmetric m (p_a/rho*_a^2 + p_b/rho*_b^2) grad W and m v_ab . grad W of the plain SPH pass")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
         "computed once per exchange and held, the pressure share is summed over its steps", check=positive)

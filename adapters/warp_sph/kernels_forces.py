@@ -8,9 +8,9 @@ import warp as wp
 
 from .cells import Grid, cell_coord, cell_fraction, row_range, separation
 from .constants import FLUID, WALL, SphConstants
-from .laws import (KernelConstants, artificial_viscosity_acceleration, continuity_rate, diffusion_fourtakas,
-                   diffusion_molteni, kernel_gradient_factor, laminar_viscosity_acceleration, monaghan_mu,
-                   pressure_acceleration)
+from .laws import (KernelConstants, artificial_viscosity_acceleration, continuity_rate, continuity_rate_volume,
+                   diffusion_fourtakas, diffusion_molteni, kernel_gradient_factor, laminar_viscosity_acceleration,
+                   monaghan_mu, pressure_acceleration, pressure_acceleration_volume)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -18,22 +18,25 @@ _CACHE = {}
 
 
 def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool,
-                       porous: bool = False):
+                       porous: bool = False, porous_pressure: str = "volume"):
     """The interaction kernel for one combination of options (built once, then cached).
 
     ``porous``: the density carried is the superficial eps rho (volume-averaged SPH); the
     pressure acceleration is scaled by the particle's porosity eps_a and also added, unscaled,
     to ``acc_pressure_sum`` (restarted when ``restart`` is set; the coupler hands the remaining
     (1 - eps_a) share to the DEM spheres), and density diffusion acts on the intrinsic density
-    rho = (eps rho)/eps, the neighbours' from ``inv_eps`` = 1/eps.
+    rho = (eps rho)/eps, the neighbours' from ``inv_eps`` = 1/eps. ``porous_pressure`` ([coupling]
+    key): "volume" takes the pressure term and continuity in the volume-weighted forms
+    (:func:`laws.pressure_acceleration_volume`), "density" in those of the plain pass.
     """
-    key = (periodic, reach, diffusion, artificial, laminar, porous)
+    key = (periodic, reach, diffusion, artificial, laminar, porous, porous and porous_pressure == "volume")
     if key not in _CACHE:
         _CACHE[key] = _build(*key)
     return _CACHE[key]
 
 
-def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool):
+def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool,
+           volume: bool):
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
 
@@ -62,6 +65,8 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
         if wp.static(porous):
             eps_a = eps[i]
             ri_a = rho_a / eps_a
+        inv_rho_a = 1.0 / rho_a  # the volume form's 1/rho_a and p_a/rho_a
+        Q_a = P_a * rho_a
         mu_max = float(0.0)
         cc = cell_coord(g, xa)
         f = cell_fraction(g, xa, cc)
@@ -83,9 +88,18 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                             r = wp.sqrt(r2)
                             F = kernel_gradient_factor(k, r)
                             vr = wp.dot(vab, d)
-                            drho_a += continuity_rate(m, F, vr)
+                            inv_rho_b = float(0.0)
+                            if wp.static(volume):
+                                inv_rho_b = 1.0 / rho_b  # also the diffusion's V_b: no more quotients per pair
+                                drho_a += continuity_rate_volume(m, rho_a, inv_rho_b, F, vr)
+                            else:
+                                drho_a += continuity_rate(m, F, vr)
                             if ka != WALL:
-                                acc_p += pressure_acceleration(m, P_a, w4[3], F, d)
+                                if wp.static(volume):
+                                    acc_p += pressure_acceleration_volume(m, Q_a, w4[3] * rho_b, inv_rho_a,
+                                                                          inv_rho_b, F, d)
+                                else:
+                                    acc_p += pressure_acceleration(m, P_a, w4[3], F, d)
                                 if wp.static(laminar):
                                     acc_a += laminar_viscosity_acceleration(m, c.nu, rho_a, rho_b, F, r2, c.eta2, vab)
                                 mu = monaghan_mu(c.hs, vr, r2, c.eta2)
@@ -97,10 +111,13 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                         ri_b = rho_b
                                         if wp.static(porous):
                                             ri_b = rho_b * inv_eps[j]  # a product per pair, not a quotient
+                                        V_b = m / rho_b
+                                        if wp.static(volume):
+                                            V_b = m * inv_rho_b
                                         if wp.static(molteni):
-                                            drho_a += eps_a * diffusion_molteni(c.delta_hs_c0, m / rho_b, ri_a, ri_b, F)
+                                            drho_a += eps_a * diffusion_molteni(c.delta_hs_c0, V_b, ri_a, ri_b, F)
                                         if wp.static(fourtakas):
-                                            drho_a += eps_a * diffusion_fourtakas(c.delta_hs_c0, m / rho_b, ri_a, ri_b,
+                                            drho_a += eps_a * diffusion_fourtakas(c.delta_hs_c0, V_b, ri_a, ri_b,
                                                                                   F, c.rho0, c.gamma, c.inv_c0_2,
                                                                                   c.gravity, d)
         acc_a += eps_a * acc_p

@@ -66,6 +66,18 @@ def pressure_acceleration(m_b: float, P_a: float, P_b: float, F: float, r_ab: wp
 
 
 @wp.func
+def pressure_acceleration_volume(m_b: float, Q_a: float, Q_b: float, inv_rho_a: float, inv_rho_b: float, F: float,
+                                 r_ab: wp.vec3):
+    """Colagrossi & Landrini (2003) pressure term -m_b (p_a + p_b)/(rho_a rho_b) grad_a W, m/s^2 (Q = p/rho).
+
+    Antisymmetric in a, b like the symmetric form; it weighs each neighbour by its volume
+    m_b/rho_b, so it stays consistent where the density carried jumps (two fluids; the
+    superficial eps rho at a bed's surface) while the pressure is continuous.
+    """
+    return (-m_b * (Q_a * inv_rho_b + Q_b * inv_rho_a) * F) * r_ab
+
+
+@wp.func
 def laminar_viscosity_acceleration(m_b: float, nu: float, rho_a: float, rho_b: float, F: float, r2: float,
                                    eta2: float, v_ab: wp.vec3):
     """Laminar viscosity (Lo & Shao 2002): m_b 4 nu (r_ab . grad W) / ((rho_a + rho_b)(r^2 + eta^2)) v_ab.
@@ -95,6 +107,13 @@ def artificial_viscosity_acceleration(m_b: float, alpha: float, c0: float, rho_a
 def continuity_rate(m_b: float, F: float, vr: float):
     """Continuity density rate m_b v_ab . grad_a W = m_b F (v_ab . r_ab), kg/(m^3 s)."""
     return m_b * F * vr
+
+
+@wp.func
+def continuity_rate_volume(m_b: float, rho_a: float, inv_rho_b: float, F: float, vr: float):
+    """Continuity rate rho_a (m_b/rho_b) v_ab . grad_a W, kg/(m^3 s): the partner of
+    :func:`pressure_acceleration_volume` that keeps the pair energy-conserving."""
+    return rho_a * m_b * inv_rho_b * F * vr
 
 
 @wp.func

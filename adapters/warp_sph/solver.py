@@ -101,8 +101,9 @@ class SphSolver:
         self.const = make_constants(p, sph, case.domain)
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
         self.porous = porous
+        form = case.coupling.porous_pressure if case.coupling is not None else "volume"
         self.kernel = interaction_kernel(any(self.periodic), reach, sph.density_diffusion,
-                                         sph.artificial_viscosity > 0, p.nu > 0, porous)
+                                         sph.artificial_viscosity > 0, p.nu > 0, porous, form)
         self.coupling = None
         self.motion = self._motion(parts.motion)
         self.pumps = self._pumps(case.recycling)

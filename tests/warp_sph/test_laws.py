@@ -36,6 +36,16 @@ def eval_motion(table: wp.array(dtype=wp.vec4), t: wp.array(dtype=float), out: w
     out[i] = laws.piecewise_linear_velocity(table, 0, table.shape[0], t[i])
 
 
+@wp.kernel
+def eval_pressure_forms(m: float, rho_a: float, rho_b: float, p_a: float, p_b: float, F: float, rab: wp.vec3,
+                        vr: float, out: wp.array(dtype=wp.vec3), rate: wp.array(dtype=float)):
+    out[0] = laws.pressure_acceleration(m, p_a / (rho_a * rho_a), p_b / (rho_b * rho_b), F, rab)
+    out[1] = laws.pressure_acceleration_volume(m, p_a / rho_a, p_b / rho_b, 1.0 / rho_a, 1.0 / rho_b, F, rab)
+    out[2] = laws.pressure_acceleration_volume(m, p_b / rho_b, p_a / rho_a, 1.0 / rho_b, 1.0 / rho_a, F, -rab)
+    rate[0] = laws.continuity_rate(m, F, vr)
+    rate[1] = laws.continuity_rate_volume(m, rho_a, 1.0 / rho_b, F, vr)
+
+
 def kernel_on(device, h, r):
     r_w = wp.array(np.asarray(r, dtype=np.float32), device=device)
     w = wp.zeros(len(r), dtype=float, device=device)
@@ -119,6 +129,27 @@ def test_diffusion_raises_density_towards_denser_neighbours_and_spares_hydrostat
     molteni, fourtakas = out.numpy()
     assert molteni < 0
     assert abs(fourtakas) < 1e-2 * abs(molteni)
+
+
+def test_volume_pressure_form_is_colagrossi_landrini_and_antisymmetric(device):
+    out = wp.zeros(3, dtype=wp.vec3, device=device)
+    rate = wp.zeros(2, dtype=float, device=device)
+    m, F, rab, vr = 1.25e-4, -2.0e6, np.array([0.003, -0.001, 0.002]), -0.01
+    for rho_a, rho_b in ((1000.0, 1000.0), (480.0, 1000.0)):
+        p_a, p_b = 900.0, 860.0
+        wp.launch(eval_pressure_forms, dim=1, inputs=[m, rho_a, rho_b, p_a, p_b, F, wp.vec3(*rab), vr],
+                  outputs=[out, rate], device=device)
+        density, volume, reverse = out.numpy().astype(float)
+        assert np.allclose(volume, -m * (p_a + p_b) / (rho_a * rho_b) * F * rab, rtol=1e-5)
+        assert np.allclose(reverse * m, -volume * m, rtol=1e-5)  # equal and opposite pair forces
+        drho, drho_volume = rate.numpy().astype(float)
+        assert np.isclose(drho_volume, rho_a / rho_b * drho, rtol=1e-5)
+        if rho_a == rho_b:  # one density: the two forms agree
+            assert np.allclose(volume, density, rtol=1e-5)
+        else:  # across a jump (rho 480 against 1000) the density form weighs the thinner side up, 28 % here
+            assert np.linalg.norm(density) / np.linalg.norm(volume) == pytest.approx(
+                (p_a / rho_a**2 + p_b / rho_b**2) * rho_a * rho_b / (p_a + p_b), rel=1e-5)
+            assert np.linalg.norm(density) > 1.25 * np.linalg.norm(volume)
 
 
 def test_piecewise_linear_velocity(device):
