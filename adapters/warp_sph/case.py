@@ -110,7 +110,10 @@ class FluidBox:
     hydrostatic: bool = key(True, doc="initial density from the hydrostatic pressure below the box top")
     porosity: float = key(1.0, doc="fluid filling a packed bed (permeable coupling): particles spaced "
                           "dp / porosity^(1/3), so their number density is the superficial eps rho0 the "
-                          "coupling carries", check=in_range(0.05, 1.0))
+                          "coupling carries; whole particles per axis tile the box, and with [coupling].settle_time "
+                          "its density starts off by what they miss of the porosity (the relaxation draws "
+                          "that water in or out)",
+                          check=in_range(0.05, 1.0))
 
     def validate(self, path):
         _check_box(path, self.min, self.max)

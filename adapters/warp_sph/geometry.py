@@ -138,10 +138,17 @@ def build(case, p: SphParameters) -> Particles:
 
     fx, fv, frho = [], [], []
     surfaces = stacked_surfaces(case.fluid, -down)
+    relaxes = case.coupling is not None and case.coupling.settle_time > 0
     for b, top in zip(case.fluid, surfaces):
         # a bed's fluid (porosity < 1) tiles its box exactly: its number density is what matters
         pts = lattice_box(b.min, b.max, dp / b.porosity ** (1.0 / 3.0), exact=b.porosity < 1.0)
         rho = hydrostatic_density(top - pts @ -down, p) if b.hydrostatic else np.full(len(pts), p.rho0)
+        if b.porosity < 1.0 and relaxes:
+            # whole particles per axis miss the porosity (9 x 9 x 5 for 0.4764 in the buoyancy case:
+            # 1.6 % fewer): the pore water starts that much thinner (or denser), and the relaxation
+            # draws in (or drives out) the water the tiling missed; the fluid force at rest counts
+            # the pore water (docs/coupling.md). Without a relaxation it starts at rest instead.
+            rho = rho * (len(pts) * dp**3 / float(np.prod(np.subtract(b.max, b.min)))) / b.porosity
         fx.append(pts)
         fv.append(np.tile(np.asarray(b.velocity, dtype=float), (len(pts), 1)))
         frho.append(rho)
