@@ -1,10 +1,10 @@
 """Submerged bed at rest (item 3): the fluid force on the spheres equals their buoyancy
 rho_f g sum V within 2%, and the water stays at rest (rms speed below 2% of sqrt(g H)).
 
-The water laid inside the bed needs time to find its rest (the bed's pore water rearranges;
-measured on a fixed bed: 3.4% below buoyancy after 0.3 s, 1.4% after 0.6 s, 0.3% after 0.8 s).
-The full case relaxes 0.5 s and holds the 2% tolerance; the quick CI run relaxes 0.3 s and
-states 4%.
+The water laid inside the bed needs time to find its rest (the bed's pore water rearranges, and
+draws in the water its whole-particle tiling missed). The full case relaxes 0.5 s and holds the
+2% tolerance (CPU: force -1.13%, rms speed 0.34%); the quick CI run relaxes 0.3 s and states 4%
+(+1.25%, 1.03%).
 """
 from __future__ import annotations
 
