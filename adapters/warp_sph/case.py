@@ -110,13 +110,17 @@ class FluidBox:
     hydrostatic: bool = key(True, doc="initial density from the hydrostatic pressure below the box top")
     porosity: float = key(1.0, doc="fluid filling a packed bed (permeable coupling): particles spaced "
                           "dp / porosity^(1/3), so their number density is the superficial eps rho0 the "
-                          "coupling carries; whole particles per axis tile the box, and with [coupling].settle_time "
-                          "its density starts off by what they miss of the porosity (the relaxation draws "
-                          "that water in or out)",
-                          check=in_range(0.05, 1.0))
+                          "coupling carries (whole particles per axis tile the box)", check=in_range(0.05, 1.0))
+    count_density: bool = key(False, doc="a bed's water (porosity < 1) starts at the density its particle count "
+                              "gives, so it holds exactly its particles' water, and a relaxation ([coupling]."
+                              "settle_time) draws in or drives out what whole particles per axis miss of the "
+                              "porosity; its start is off hydrostatic by about c0^2 rho0 times that miss, so for "
+                              "small misses only (1.6 % in the submerged-bed case)")
 
     def validate(self, path):
         _check_box(path, self.min, self.max)
+        if self.count_density and self.porosity >= 1.0:
+            raise CaseError(f"{path}.count_density", "applies to a bed's water (porosity < 1)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -138,16 +138,16 @@ def build(case, p: SphParameters) -> Particles:
 
     fx, fv, frho = [], [], []
     surfaces = stacked_surfaces(case.fluid, -down)
-    relaxes = case.coupling is not None and case.coupling.settle_time > 0
     for b, top in zip(case.fluid, surfaces):
         # a bed's fluid (porosity < 1) tiles its box exactly: its number density is what matters
         pts = lattice_box(b.min, b.max, dp / b.porosity ** (1.0 / 3.0), exact=b.porosity < 1.0)
         rho = hydrostatic_density(top - pts @ -down, p) if b.hydrostatic else np.full(len(pts), p.rho0)
-        if b.porosity < 1.0 and relaxes:
+        if b.count_density:
             # whole particles per axis miss the porosity (9 x 9 x 5 for 0.4764 in the buoyancy case:
-            # 1.6 % fewer): the pore water starts that much thinner (or denser), and the relaxation
+            # 1.6 % fewer): the pore water starts that much thinner (or denser), and a relaxation
             # draws in (or drives out) the water the tiling missed; the fluid force at rest counts
-            # the pore water (docs/coupling.md). Without a relaxation it starts at rest instead.
+            # the pore water (docs/coupling.md). Opt-in: the overflow case's thin staircase boxes
+            # miss by up to 40 %, a start c0 = 200 m/s turns into a blow-up.
             rho = rho * (len(pts) * dp**3 / float(np.prod(np.subtract(b.max, b.min)))) / b.porosity
         fx.append(pts)
         fv.append(np.tile(np.asarray(b.velocity, dtype=float), (len(pts), 1)))
