@@ -8,14 +8,15 @@ DEM only, no water) that shows how much the stones move without any fluid, then 
 
 - permeable mound: mean downstream displacement at least PERMEABLE_MIN (a fifth) of a mound
   stone's nominal diameter Dm = 0.56 m: the head across the breakwater drives seepage through
-  the mound under the caisson. Measured on the coarse case (1.8 s, Warp DEM, CPU): 0.270 m;
+  the mound under the caisson. Measured on the coarse case (1.8 s, Warp DEM, CPU): 0.400 m;
 - mound: the impermeable mean downstream displacement at most half the permeable one
-  (measured 0.025 / 0.270 = 0.09);
+  (measured 0.025 / 0.400 = 0.06);
 - impermeable armour: mean downstream displacement at most IMPERMEABLE_MAX = 0.15 D
   (D = 0.90 m). Measured 0.088 m = 0.098 D, no stone moved by a diameter;
 - full runs only (10 s on the GPU; the coarse run ends before the nappe crosses the 12 m crown
-  onto the armour, and there both models move the armour alike, 0.082 and 0.088 m): permeable
-  armour at least D/5 downstream, impermeable armour at most half as far;
+  onto the armour; there the seepage alone moves the permeable armour 0.232 m against 0.088 m,
+  0.082 against 0.088 m with the density form of the porous pressure term): permeable armour
+  at least D/5 downstream, impermeable armour at most half as far;
 - dry control: the stones' mean displacement stays below DRY_MAX (what moves, the water moved).
 
 quick = the coarse configuration (committed case files in coarse/, 1.8 s, 2 CPU cores);
