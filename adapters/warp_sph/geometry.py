@@ -29,6 +29,8 @@ class Particles:
     body: np.ndarray
     wall: np.ndarray  #: index of the [[walls]] entry a wall particle belongs to, -1 for fluid
     motion: list[list[list[float]]] = field(default_factory=list)  #: velocity history per body
+    #: per [[fluid]] box with porosity < 1: (box index, fluid particles kept, particles its porosity asks)
+    pore_water: list[tuple[int, int, float]] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -136,9 +138,9 @@ def build(case, p: SphParameters) -> Particles:
         walls_id.append(np.full(len(pts), i, dtype=np.int32))
     wx = np.concatenate(walls_x) if walls_x else np.zeros((0, 3))
 
-    fx, fv, frho = [], [], []
+    fx, fv, frho, fbox = [], [], [], []
     surfaces = stacked_surfaces(case.fluid, -down)
-    for b, top in zip(case.fluid, surfaces):
+    for k, (b, top) in enumerate(zip(case.fluid, surfaces)):
         # a bed's fluid (porosity < 1) tiles its box exactly: its number density is what matters
         pts = lattice_box(b.min, b.max, dp / b.porosity ** (1.0 / 3.0), exact=b.porosity < 1.0)
         rho = hydrostatic_density(top - pts @ -down, p) if b.hydrostatic else np.full(len(pts), p.rho0)
@@ -152,6 +154,7 @@ def build(case, p: SphParameters) -> Particles:
         fx.append(pts)
         fv.append(np.tile(np.asarray(b.velocity, dtype=float), (len(pts), 1)))
         frho.append(rho)
+        fbox.append(np.full(len(pts), k))
     fx_all = np.concatenate(fx)
     keep = np.ones(len(fx_all), dtype=bool)
     if len(wx):
@@ -165,6 +168,9 @@ def build(case, p: SphParameters) -> Particles:
             keep[j] = False
     fx_all = fx_all[keep]
     nf, nw = len(fx_all), len(wx)
+    kept_box = np.concatenate(fbox)[keep]
+    pore_water = [(k, int(np.sum(kept_box == k)), b.porosity * float(np.prod(np.subtract(b.max, b.min))) / dp**3)
+                  for k, b in enumerate(case.fluid) if b.porosity < 1.0]
 
     # walls start with the hydrostatic density at their depth below the highest fluid surface,
     # the density dynamic boundary particles settle to beside fluid at rest
@@ -178,7 +184,24 @@ def build(case, p: SphParameters) -> Particles:
         body=np.concatenate([np.full(nf, -1, dtype=np.int32)] + walls_body),
         wall=np.concatenate([np.full(nf, -1, dtype=np.int32)] + walls_id),
         motion=motion,
+        pore_water=pore_water,
     )
+
+
+def pore_water_summary(rows: list[tuple[int, int, float]]) -> str:
+    """One line on how much of the beds' water (porosity x box volume) their particles hold.
+
+    At rest the fluid force on a bed counts its pore water (docs/coupling.md), so a user sees it
+    before the run: whole particles per axis (and the boxes' overlaps and walls) miss it.
+    """
+    if not rows:
+        return ""
+    kept = sum(r[1] for r in rows)
+    asked = sum(r[2] for r in rows)
+    misses = [100.0 * (r[1] / r[2] - 1.0) for r in rows]
+    worst = f"; boxes {min(misses):+.1f} % to {max(misses):+.1f} %" if len(rows) > 1 else ""
+    return (f"pore water at the start: {kept} particles in {len(rows)} bed box(es) hold {100.0 * kept / asked:.1f} % of the water "
+            f"their porosity asks ({asked:.1f} particles){worst}")
 
 
 def stacked_surfaces(boxes, up: np.ndarray) -> list[float]:

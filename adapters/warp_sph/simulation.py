@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .geometry import pore_water_summary
 from .probes import Probes
 from .solver import SphSolver
 
@@ -25,8 +26,9 @@ class FluidSimulation:
 
     def describe(self) -> str:
         s = self.solver
+        pores = pore_water_summary(s.pore_water)
         return (f"{self.case.case.name}: {s.n_fluid} fluid + {s.n - s.n_fluid} wall particles on {s.device}, "
-                f"{self.case.sph.integrator} integrator\n  {s.params.summary()}")
+                f"{self.case.sph.integrator} integrator\n  {s.params.summary()}" + (f"\n  {pores}" if pores else ""))
 
     def advance(self, until: float) -> None:
         self.solver.advance(until)

@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sphdem.adapters.warp_sph.geometry import build
+from sphdem.adapters.warp_sph.geometry import build, pore_water_summary
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.case import load, loads
 from sphdem.errors import CaseError
@@ -40,3 +40,12 @@ def test_count_density_needs_a_bed():
     text = text.replace("max = [0.06, 0.06, 0.09]\n", "max = [0.06, 0.06, 0.09]\ncount_density = true\n", 1)
     with pytest.raises(CaseError, match="count_density"):
         loads(text)
+
+
+def test_the_run_states_how_much_of_the_pore_water_the_particles_hold():
+    case = load(HERE / "case.toml")
+    parts = build(case, derive(case))
+    (box, kept, asked), = parts.pore_water
+    assert (box, kept) == (0, 405) and asked == pytest.approx(0.4764 * 0.06 * 0.06 * 0.03 / 0.005**3)
+    assert "405 particles in 1 bed box(es) hold 98.4 % of the water" in pore_water_summary(parts.pore_water)
+    assert pore_water_summary([]) == ""
