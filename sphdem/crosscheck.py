@@ -77,15 +77,6 @@ def sample_interval(case, given: float | None) -> float:
     return steps * case.dem.dt
 
 
-def _warp_on_cpu(device: str | None) -> bool:
-    if device is not None:
-        return str(device).startswith("cpu")
-    import warp as wp
-
-    wp.init()
-    return not wp.is_cuda_available()
-
-
 def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float, quiet: bool = False,
             jobs: int = 1) -> dict:
     """Trajectories of the runs, by label. With ``jobs`` > 1, up to that many runs go at once:
@@ -95,8 +86,9 @@ def collect(case, runs: list[Run], device: str, work_dir: Path, interval: float,
     from multiprocessing import get_context
 
     from sphdem.adapters.dem_simulation import record_trajectory
+    from sphdem.runner import default_device
 
-    warp_apart = jobs > 1 and _warp_on_cpu(device)
+    warp_apart = jobs > 1 and str(device or default_device()).startswith("cpu")
     apart = [r for r in runs if r.engine != "warp_dem" or warp_apart] if jobs > 1 else []
     workers = max(1, min(jobs, len(apart)))
     procs = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) \

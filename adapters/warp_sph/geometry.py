@@ -138,19 +138,22 @@ def build(case, p: SphParameters) -> Particles:
         walls_id.append(np.full(len(pts), i, dtype=np.int32))
     wx = np.concatenate(walls_x) if walls_x else np.zeros((0, 3))
 
-    fx, fv, frho, fbox = [], [], [], []
+    fx, fv, frho, fbox, pore_water = [], [], [], [], []
     surfaces = stacked_surfaces(case.fluid, -down)
     for k, (b, top) in enumerate(zip(case.fluid, surfaces)):
         # a bed's fluid (porosity < 1) tiles its box exactly: its number density is what matters
         pts = lattice_box(b.min, b.max, dp / b.porosity ** (1.0 / 3.0), exact=b.porosity < 1.0)
         rho = hydrostatic_density(top - pts @ -down, p) if b.hydrostatic else np.full(len(pts), p.rho0)
+        asked = b.porosity * float(np.prod(np.subtract(b.max, b.min))) / dp**3  # particles the porosity asks
+        if b.porosity < 1.0:
+            pore_water.append((k, asked))
         if b.count_density:
             # whole particles per axis miss the porosity (9 x 9 x 5 for 0.4764 in the buoyancy case:
             # 1.6 % fewer): the pore water starts that much thinner (or denser), and a relaxation
             # draws in (or drives out) the water the tiling missed; the fluid force at rest counts
             # the pore water (docs/coupling.md). Opt-in: the overflow case's thin staircase boxes
             # miss by up to 40 %, a start c0 = 200 m/s turns into a blow-up.
-            rho = rho * (len(pts) * dp**3 / float(np.prod(np.subtract(b.max, b.min)))) / b.porosity
+            rho = rho * (len(pts) / asked)
         fx.append(pts)
         fv.append(np.tile(np.asarray(b.velocity, dtype=float), (len(pts), 1)))
         frho.append(rho)
@@ -169,8 +172,7 @@ def build(case, p: SphParameters) -> Particles:
     fx_all = fx_all[keep]
     nf, nw = len(fx_all), len(wx)
     kept_box = np.concatenate(fbox)[keep]
-    pore_water = [(k, int(np.sum(kept_box == k)), b.porosity * float(np.prod(np.subtract(b.max, b.min))) / dp**3)
-                  for k, b in enumerate(case.fluid) if b.porosity < 1.0]
+    pore_water = [(k, int(np.sum(kept_box == k)), asked) for k, asked in pore_water]
 
     # walls start with the hydrostatic density at their depth below the highest fluid surface,
     # the density dynamic boundary particles settle to beside fluid at rest
