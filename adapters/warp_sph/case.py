@@ -109,8 +109,9 @@ class FluidBox:
     velocity: Vec3 = key((0.0, 0.0, 0.0), doc="initial velocity", unit="m/s")
     hydrostatic: bool = key(True, doc="initial density from the hydrostatic pressure below the box top")
     porosity: float = key(1.0, doc="fluid filling a packed bed (permeable coupling): particles spaced "
-                          "dp / porosity^(1/3), so their number density is the superficial eps rho0 the "
-                          "coupling carries (whole particles per axis tile the box)", check=in_range(0.05, 1.0))
+                          "about dp / porosity^(1/3), so their number density is the superficial eps rho0 the "
+                          "coupling carries; the boxes of one porosity share one lattice, stretched per axis "
+                          "(at most 1.25x) so that they hold the particles their porosity asks", check=in_range(0.05, 1.0))
     count_density: bool = key(False, doc="a bed's water (porosity < 1) starts at the density its particle count "
                               "gives, so it holds exactly its particles' water, and a relaxation ([coupling]."
                               "settle_time) draws in or drives out what whole particles per axis miss of the "

@@ -29,8 +29,9 @@ class Particles:
     body: np.ndarray
     wall: np.ndarray  #: index of the [[walls]] entry a wall particle belongs to, -1 for fluid
     motion: list[list[list[float]]] = field(default_factory=list)  #: velocity history per body
-    #: per [[fluid]] box with porosity < 1: (box index, fluid particles kept, particles its porosity asks)
-    pore_water: list[tuple[int, int, float]] = field(default_factory=list)
+    #: per [[fluid]] box with porosity < 1: (box index, fluid particles kept, particles its porosity
+    #: asks, bed = index of its porosity among the case's distinct porosities < 1)
+    pore_water: list[tuple[int, int, float, int]] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -48,6 +49,59 @@ def lattice_box(lo, hi, dp: float, exact: bool = False) -> np.ndarray:
     """Points at lo + (i + 1/2) dp filling [lo, hi] (extent rounded to whole dp, or tiled exactly)."""
     axes = [_axis_points(lo[k], hi[k], dp, exact) for k in range(3)]
     g = np.meshgrid(*axes, indexing="ij")
+    return np.stack([c.ravel() for c in g], axis=1)
+
+
+#: a bed lattice's spacing may differ from dp / porosity^(1/3) by at most this factor per axis
+BED_ANISOTROPY = 1.25
+#: weight of the lattice's stretch against the miss in its water: a 1 % miss weighs as much as a
+#: 4 % stretch, since the water's amount sets the force at rest on the bed for the whole run,
+#: while a stretched start rearranges within the first steps
+BED_STRETCH_WEIGHT = 0.25
+
+
+def bed_lattices(boxes, dp: float) -> dict[float, list[np.ndarray]]:
+    """Per porosity < 1: the lattice axes (x, y, z coordinates) that tile the bounding box of its
+    boxes exactly and put in the boxes the particles its porosity asks.
+
+    Whole layers per axis at dp / porosity^(1/3) miss that count where a bed is a few layers
+    thick (2.2 layers in a 2 m mound at 0.9 m: -10 %). Among the layer counts that keep each
+    spacing within BED_ANISOTROPY of it, the lattice minimises |ln(count / asked)| +
+    BED_STRETCH_WEIGHT max_k |ln(spacing_k / (dp / porosity^(1/3)))|.
+    """
+    lattices = {}
+    for eps in sorted({b.porosity for b in boxes if b.porosity < 1.0}):
+        bed = [b for b in boxes if b.porosity == eps]
+        lo = np.min([b.min for b in bed], axis=0)
+        hi = np.max([b.max for b in bed], axis=0)
+        s = dp / eps ** (1.0 / 3.0)
+        asked = sum(eps * float(np.prod(np.subtract(b.max, b.min))) for b in bed) / dp**3
+        options = []  # per axis: (layers, per-box count of its points, log of its spacing / s)
+        for k in range(3):
+            L = hi[k] - lo[k]
+            ns = range(max(1, int(np.ceil(L / (BED_ANISOTROPY * s)))), max(1, int(np.floor(L * BED_ANISOTROPY / s))) + 1)
+            ns = sorted(set(ns) | {max(1, int(round(L / s)))})
+            options.append([(n, np.array([len(_inside(_axis_points(lo[k], hi[k], L / n), b.min[k], b.max[k], k))
+                                          for b in bed]), abs(np.log(L / n / s))) for n in ns])
+        def cost(count, stretch):
+            return (abs(np.log(count / asked)) if count else np.inf) + BED_STRETCH_WEIGHT * stretch
+
+        _, layers = min((cost(float(np.sum(cx * cy * cz)), max(ax, ay, az)), (nx, ny, nz))
+                        for nx, cx, ax in options[0] for ny, cy, ay in options[1] for nz, cz, az in options[2])
+        lattices[eps] = [_axis_points(lo[k], hi[k], (hi[k] - lo[k]) / layers[k]) for k in range(3)]
+    return lattices
+
+
+def _inside(a: np.ndarray, lo: float, hi: float, k: int = 0) -> np.ndarray:
+    """Coordinates of ``a`` in [lo, hi); one on a face (a layer on a staircase step) goes to the
+    box above it, whatever the round-off."""
+    tol = 1e-9 * max(1.0, abs(hi - lo))
+    return a[(a >= lo - tol) & (a < hi - tol)]
+
+
+def bed_box_points(axes: list[np.ndarray], lo, hi) -> np.ndarray:
+    """The points of a bed's lattice (``axes``) inside the box [lo, hi)."""
+    g = np.meshgrid(*[_inside(a, lo[k], hi[k]) for k, a in enumerate(axes)], indexing="ij")
     return np.stack([c.ravel() for c in g], axis=1)
 
 
@@ -140,20 +194,26 @@ def build(case, p: SphParameters) -> Particles:
 
     fx, fv, frho, fbox, pore_water = [], [], [], [], []
     surfaces = stacked_surfaces(case.fluid, -down)
-    for k, (b, top) in enumerate(zip(case.fluid, surfaces)):
-        # a bed's fluid (porosity < 1) tiles its box exactly: its number density is what matters
-        pts = lattice_box(b.min, b.max, dp / b.porosity ** (1.0 / 3.0), exact=b.porosity < 1.0)
+    lattices = bed_lattices(case.fluid, dp)
+    beds = list(lattices)
+    # a bed's fluid (porosity < 1) lies on its bed's lattice: its number density is what matters
+    pts_of = [bed_box_points(lattices[b.porosity], b.min, b.max) if b.porosity < 1.0 else lattice_box(b.min, b.max, dp)
+              for b in case.fluid]
+    asked_of = [b.porosity * float(np.prod(np.subtract(b.max, b.min))) / dp**3 for b in case.fluid]
+    bed_ratio = {eps: sum(len(q) for q, b in zip(pts_of, case.fluid) if b.porosity == eps)
+                 / sum(a for a, b in zip(asked_of, case.fluid) if b.porosity == eps) for eps in beds}
+    for k, (b, top, pts, asked) in enumerate(zip(case.fluid, surfaces, pts_of, asked_of)):
         rho = hydrostatic_density(top - pts @ -down, p) if b.hydrostatic else np.full(len(pts), p.rho0)
-        asked = b.porosity * float(np.prod(np.subtract(b.max, b.min))) / dp**3  # particles the porosity asks
         if b.porosity < 1.0:
-            pore_water.append((k, asked))
+            pore_water.append((k, asked, beds.index(b.porosity)))
         if b.count_density:
             # whole particles per axis miss the porosity (9 x 9 x 5 for 0.4764 in the buoyancy case:
-            # 1.6 % fewer): the pore water starts that much thinner (or denser), and a relaxation
-            # draws in (or drives out) the water the tiling missed; the fluid force at rest counts
-            # the pore water (docs/coupling.md). Opt-in: the overflow case's thin staircase boxes
-            # miss by up to 40 %, a start c0 = 200 m/s turns into a blow-up.
-            rho = rho * (len(pts) / asked)
+            # 1.6 % fewer): the pore water starts that much thinner (or denser), by its bed's count
+            # (one box's share of a shared lattice is meaningless), and a relaxation draws in (or
+            # drives out) the water the tiling missed; the fluid force at rest counts the pore
+            # water (docs/coupling.md). Opt-in: a bed far off its porosity's count starts far off
+            # its rest density (c0 = 200 m/s and a blow-up in the overflow case at -40 %).
+            rho = rho * bed_ratio[b.porosity]
         fx.append(pts)
         fv.append(np.tile(np.asarray(b.velocity, dtype=float), (len(pts), 1)))
         frho.append(rho)
@@ -172,7 +232,7 @@ def build(case, p: SphParameters) -> Particles:
     fx_all = fx_all[keep]
     nf, nw = len(fx_all), len(wx)
     kept_box = np.concatenate(fbox)[keep]
-    pore_water = [(k, int(np.sum(kept_box == k)), asked) for k, asked in pore_water]
+    pore_water = [(k, int(np.sum(kept_box == k)), asked, bed) for k, asked, bed in pore_water]
 
     # walls start with the hydrostatic density at their depth below the highest fluid surface,
     # the density dynamic boundary particles settle to beside fluid at rest
@@ -200,8 +260,9 @@ def pore_water_summary(rows: list[tuple[int, int, float]]) -> str:
         return ""
     kept = sum(r[1] for r in rows)
     asked = sum(r[2] for r in rows)
-    misses = [100.0 * (r[1] / r[2] - 1.0) for r in rows]
-    worst = f"; boxes {min(misses):+.1f} % to {max(misses):+.1f} %" if len(rows) > 1 else ""
+    beds = sorted({r[3] for r in rows})
+    misses = [100.0 * (sum(r[1] for r in rows if r[3] == d) / sum(r[2] for r in rows if r[3] == d) - 1.0) for d in beds]
+    worst = f"; beds {', '.join(f'{m:+.1f} %' for m in misses)}" if len(beds) > 1 else ""
     return (f"pore water at the start: {kept} particles in {len(rows)} bed box(es) hold {100.0 * kept / asked:.1f} % of the water "
             f"their porosity asks ({asked:.1f} particles){worst}")
 

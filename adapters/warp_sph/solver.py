@@ -52,7 +52,7 @@ class SphSolver:
         self.n_fluid = int(np.sum(parts.kind == FLUID))
         self.motion_rows = parts.motion
         self.wall_of_id = parts.wall
-        self.pore_water = parts.pore_water  #: (box, particles kept, particles asked) per bed box
+        self.pore_water = parts.pore_water  #: (box, particles kept, particles asked, bed) per bed box
         self.periodic = tuple(a in case.domain.periodic for a in "xyz")
         d = self.device
 

@@ -45,7 +45,49 @@ def test_count_density_needs_a_bed():
 def test_the_run_states_how_much_of_the_pore_water_the_particles_hold():
     case = load(HERE / "case.toml")
     parts = build(case, derive(case))
-    (box, kept, asked), = parts.pore_water
+    (box, kept, asked, bed), = parts.pore_water
     assert (box, kept) == (0, 405) and asked == pytest.approx(0.4764 * 0.06 * 0.06 * 0.03 / 0.005**3)
     assert "405 particles in 1 bed box(es) hold 98.4 % of the water" in pore_water_summary(parts.pore_water)
+    assert parts.pore_water[0][3] == 0  # its bed
     assert pore_water_summary([]) == ""
+
+
+def bed_counts(parts):
+    beds = sorted({r[3] for r in parts.pore_water})
+    return [(sum(r[1] for r in parts.pore_water if r[3] == d), sum(r[2] for r in parts.pore_water if r[3] == d))
+            for d in beds]
+
+
+def test_a_bed_laid_as_a_staircase_of_thin_boxes_holds_its_porositys_water():
+    # the coarse overflow case: mound (0.512) and armour (0.5335) laid as 13 boxes 0.375-12 m wide
+    # and 0.375-2 m tall at a 0.9 m spacing; tiled box by box they held -41 % to +169 % each,
+    # 91.1 % in all; on one lattice per bed each bed holds its water within 2 %
+    from sphdem.validation.cases.overflow import COARSE_DIR
+
+    case = load(COARSE_DIR / "overflow_coarse_permeable.toml")
+    parts = build(case, derive(case))
+    counts = bed_counts(parts)
+    assert len(counts) == 2 and len(parts.pore_water) == 13
+    for kept, asked in counts:
+        assert abs(kept / asked - 1.0) < 0.02, (kept, asked)
+    assert "beds -1.4 %, -1.6 %" in pore_water_summary(parts.pore_water)
+
+
+def test_a_thin_bed_gets_layers_stretched_to_hold_its_water():
+    # a bed 2.2 layers thick: two layers at the cubic spacing hold 10 % too little water; the
+    # lattice stretches (within BED_ANISOTROPY per axis) so that the count fits
+    from sphdem.adapters.warp_sph.geometry import BED_ANISOTROPY, bed_lattices
+
+    box = dataclasses.replace(load(HERE / "case.toml").fluid[0], min=(0.0, 0.0, 0.0), max=(0.2, 0.1, 0.0142))
+    dp, eps = 0.005, box.porosity
+    s = dp / eps ** (1.0 / 3.0)
+    axes = bed_lattices([box], dp)[eps]
+    count = np.prod([len(a) for a in axes])
+    asked = eps * 0.2 * 0.1 * 0.0142 / dp**3
+    cubic = np.prod([max(1, round(L / s)) for L in (0.2, 0.1, 0.0142)])
+    assert abs(cubic / asked - 1.0) > 0.08  # what whole cubic layers give
+    assert abs(count / asked - 1.0) < 0.02
+    for a, L in zip(axes, (0.2, 0.1, 0.0142)):
+        step = L / len(a)
+        assert np.allclose(a, (np.arange(len(a)) + 0.5) * step)  # tiles the box exactly
+        assert 1.0 / BED_ANISOTROPY <= step / s <= BED_ANISOTROPY

@@ -10,11 +10,11 @@ DEM only, no water) that shows how much the stones move without any fluid, then 
   stone's nominal diameter Dm = 0.56 m: the head across the breakwater drives seepage through
   the mound under the caisson. Measured on the coarse case (1.8 s, Warp DEM, CPU): 0.400 m;
 - mound: the impermeable mean downstream displacement at most half the permeable one
-  (measured 0.025 / 0.400 = 0.06);
+  (measured 0.026 / 0.400 = 0.07);
 - impermeable armour: mean downstream displacement at most IMPERMEABLE_MAX = 0.15 D
-  (D = 0.90 m). Measured 0.088 m = 0.098 D, no stone moved by a diameter;
+  (D = 0.90 m). Measured 0.089 m = 0.099 D, no stone moved by a diameter;
 - full runs only (10 s on the GPU; the coarse run ends before the nappe crosses the 12 m crown
-  onto the armour; there the seepage alone moves the permeable armour 0.232 m against 0.088 m,
+  onto the armour; there the seepage alone moves the permeable armour 0.185 m against 0.089 m,
   0.082 against 0.088 m with the density form of the porous pressure term): permeable armour
   at least D/5 downstream, impermeable armour at most half as far;
 - dry control: the stones' mean displacement stays below DRY_MAX (what moves, the water moved).
