@@ -76,23 +76,25 @@ def bed_lattices(boxes, dp: float) -> dict[float, list[np.ndarray]]:
         hi = np.max([b.max for b in bed], axis=0)
         s = dp / eps ** (1.0 / 3.0)
         asked = sum(eps * float(np.prod(np.subtract(b.max, b.min))) for b in bed) / dp**3
-        options = []  # per axis: (layers, per-box count of its points, log of its spacing / s)
+        layers, counts, stretch = [], [], []  # per axis: layer counts tried, per-box points, |ln(spacing / s)|
         for k in range(3):
             L = hi[k] - lo[k]
             ns = range(max(1, int(np.ceil(L / (BED_ANISOTROPY * s)))), max(1, int(np.floor(L * BED_ANISOTROPY / s))) + 1)
-            ns = sorted(set(ns) | {max(1, int(round(L / s)))})
-            options.append([(n, np.array([len(_inside(_axis_points(lo[k], hi[k], L / n), b.min[k], b.max[k], k))
-                                          for b in bed]), abs(np.log(L / n / s))) for n in ns])
-        def cost(count, stretch):
-            return (abs(np.log(count / asked)) if count else np.inf) + BED_STRETCH_WEIGHT * stretch
-
-        _, layers = min((cost(float(np.sum(cx * cy * cz)), max(ax, ay, az)), (nx, ny, nz))
-                        for nx, cx, ax in options[0] for ny, cy, ay in options[1] for nz, cz, az in options[2])
+            ns = np.array(sorted(set(ns) | {max(1, int(round(L / s)))}))
+            layers.append(ns)
+            counts.append(np.array([[len(_inside(_axis_points(lo[k], hi[k], L / n), b.min[k], b.max[k]))
+                                     for b in bed] for n in ns], dtype=float))
+            stretch.append(np.abs(np.log(L / ns / s)))
+        count = np.einsum("ib,jb,kb->ijk", *counts)
+        miss = np.where(count > 0, np.abs(np.log(np.maximum(count, 1.0) / asked)), np.inf)
+        worst = np.maximum(np.maximum(stretch[0][:, None, None], stretch[1][None, :, None]), stretch[2][None, None, :])
+        best = np.unravel_index(np.argmin(miss + BED_STRETCH_WEIGHT * worst), count.shape)
+        layers = [int(layers[k][best[k]]) for k in range(3)]
         lattices[eps] = [_axis_points(lo[k], hi[k], (hi[k] - lo[k]) / layers[k]) for k in range(3)]
     return lattices
 
 
-def _inside(a: np.ndarray, lo: float, hi: float, k: int = 0) -> np.ndarray:
+def _inside(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """Coordinates of ``a`` in [lo, hi); one on a face (a layer on a staircase step) goes to the
     box above it, whatever the round-off."""
     tol = 1e-9 * max(1.0, abs(hi - lo))
