@@ -122,8 +122,12 @@ class StoneTemplate:
                                            unit="N/m", check=non_negative)
     bond_damping_ratio: float = key(0.4, doc="bond dashpot as a fraction of critical damping",
                                     check=in_range(0.0, 2.0))
-    bond_friction: float = key(0.0, doc="Coulomb limit of a bond's tangential force, abs(Ft) <= bond_friction * "
-                               "max(Fn, 0); 0 = the material's friction", check=non_negative)
+    bond_friction: float = key(0.0, doc="Coulomb limit of a bond's tangential force, abs(Ft) <= bond_cohesion + "
+                               "bond_friction * max(Fn, 0); 0 = the material's friction", check=non_negative)
+    bond_cohesion: float = key(0.0, doc="tangential force a bond holds whatever its normal force (Mohr-Coulomb "
+                               "cohesion of the bond); 0 = the seed's bond, whose tangential force is zero once it "
+                               "is not compressed; far above the stone's forces (e.g. 1e12) = a glued bond (the stone rigid up to its springs)", unit="N",
+                               check=non_negative)
     bond_gap: float = key(0.0, doc="members whose surfaces are at most this far apart are bonded "
                           "(0 = touching or overlapping members only)", unit="m", check=non_negative)
 

@@ -133,6 +133,7 @@ def bond_arrays(bonds, device) -> dict:
             "rest": array(bonds.rest, wp.float64, device), "kn": array(bonds.kn, wp.float64, device),
             "kt": array(bonds.kt, wp.float64, device), "gn": array(bonds.gn, wp.float64, device),
             "gt": array(bonds.gt, wp.float64, device), "mu": array(bonds.mu, wp.float64, device),
+            "cohesion": array(bonds.cohesion, wp.float64, device),
             "shear": wp.zeros(len(bonds.partner), dtype=wp.vec3d, device=device)}
 
 

@@ -272,7 +272,7 @@ class WarpDem(DemEngine):
         out = [(kf.pair_forces, [
             p.x, p.v, p.w, p.radius, p.mass, p.dmass, p.material, p.row, self.inv, self.ext_f, self.ext_t,
             wp.vec3d(*self.gravity), self.mat_pair, self.n_mat, ls.start, ls.nb_j, ls.nb_shear,
-            b["start"], b["partner"], b["rest"], b["kn"], b["kt"], b["gn"], b["gt"], b["mu"], b["shear"],
+            b["start"], b["partner"], b["rest"], b["kn"], b["kt"], b["gn"], b["gt"], b["mu"], b["cohesion"], b["shear"],
             self._dt, update, self.cap_total, p.f, p.t])]
         if not self.walls.names:
             return out

@@ -29,6 +29,7 @@ def pair_forces(
         bond_rest: wp.array(dtype=wp.float64), bond_kn: wp.array(dtype=wp.float64),
         bond_kt: wp.array(dtype=wp.float64), bond_gn: wp.array(dtype=wp.float64),
         bond_gt: wp.array(dtype=wp.float64), bond_mu: wp.array(dtype=wp.float64),
+        bond_cohesion: wp.array(dtype=wp.float64),
         bond_shear: wp.array(dtype=wp.vec3d), dt: wp.float64, update: int, cap_total: int,
         f: wp.array(dtype=wp.vec3d), t: wp.array(dtype=wp.vec3d)):
     """Gravity, external load, sphere-sphere contacts and bonds of each particle (f, t overwritten)."""
@@ -71,7 +72,7 @@ def pair_forces(
         gap_overlap = ri + rj - dist
         fb, tb, sh = bond_force(en, dist, bond_rest[b], vi - v[j], wi, w[j], lever_arm(ri, gap_overlap),
                                 lever_arm(rj, gap_overlap), bond_kn[b], bond_kt[b], bond_gn[b], bond_gt[b],
-                                bond_mu[b], bond_shear[b], dt, update, cap_total)
+                                bond_mu[b], bond_cohesion[b], bond_shear[b], dt, update, cap_total)
         bond_shear[b] = sh
         fi = fi + fb
         ti = ti + tb

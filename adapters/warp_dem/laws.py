@@ -141,12 +141,13 @@ def contact_force(en: wp.vec3d, overlap: wp.float64, vr: wp.vec3d, wi: wp.vec3d,
 @wp.func
 def bond_force(en: wp.vec3d, distance: wp.float64, rest: wp.float64, vr: wp.vec3d, wi: wp.vec3d,
                wj: wp.vec3d, cri: wp.float64, crj: wp.float64, kn: wp.float64, kt: wp.float64,
-               gn: wp.float64, gt: wp.float64, mu: wp.float64, shear: wp.vec3d,
+               gn: wp.float64, gt: wp.float64, mu: wp.float64, cohesion: wp.float64, shear: wp.vec3d,
                dt: wp.float64, update: int, cap_total: int):
     """Force and torque on sphere i of a bond to sphere j; returns (F_i, T_i, shear).
 
     The normal spring acts on (rest - distance) (m) in tension and compression; the tangential
-    spring is limited to mu max(Fn, 0), so it vanishes once the bond is not compressed.
+    spring is limited to cohesion + mu max(Fn, 0) (N): with cohesion 0 (the seed's bond) it
+    vanishes once the bond is not compressed; a cohesion far above the forces (1e12 N) glues it.
     Units as in :func:`contact_force`.
     """
     vn = wp.dot(vr, en)
@@ -154,7 +155,7 @@ def bond_force(en: wp.vec3d, distance: wp.float64, rest: wp.float64, vr: wp.vec3
     vtr = sliding_velocity(vr, en, wi, wj, cri, crj)
     if update != 0:
         shear = shear_step(shear, vtr, en, dt)
-    ft, shear = tangential_force(shear, vtr, kt, gt, mu * wp.max(fn, f64(0.0)), cap_total)
+    ft, shear = tangential_force(shear, vtr, kt, gt, cohesion + mu * wp.max(fn, f64(0.0)), cap_total)
     torque = -cri * wp.cross(en, ft)
     return fn * en + ft, torque, shear
 

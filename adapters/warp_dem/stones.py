@@ -30,6 +30,7 @@ class Bonds:
     gn: np.ndarray  # (nb,) N s/m
     gt: np.ndarray  # (nb,) N s/m
     mu: np.ndarray  # (nb,) Coulomb limit factor
+    cohesion: np.ndarray  # (nb,) N, tangential force held at any normal force (1e12: glued)
 
     @property
     def count(self) -> int:
@@ -52,6 +53,7 @@ def build_bonds(spec, particles) -> Bonds:
         kn = t.bond_stiffness_normal or mat.stiffness_normal
         kt = t.bond_stiffness_tangential or mat.k_t
         mu = t.bond_friction or mat.friction
+        cohesion = t.bond_cohesion
         gap = t.bond_gap
         zeta = t.bond_damping_ratio
         for a_i, a in enumerate(rows):
@@ -63,17 +65,17 @@ def build_bonds(spec, particles) -> Bonds:
                 m_eff = mass[a] * mass[b] / (mass[a] + mass[b])
                 gn = 2.0 * zeta * math.sqrt(m_eff * kn)
                 gt = 2.0 * zeta * math.sqrt(m_eff * kt)
-                ends[a].append((b, d, kn, kt, gn, gt, mu))
-                ends[b].append((a, d, kn, kt, gn, gt, mu))
+                ends[a].append((b, d, kn, kt, gn, gt, mu, cohesion))
+                ends[b].append((a, d, kn, kt, gn, gt, mu, cohesion))
     counts = np.array([len(e) for e in ends], dtype=np.int64)
     start = np.zeros(n + 1, dtype=np.int32)
     start[1:] = np.cumsum(counts)
     flat = [b for e in ends for b in e]
-    cols = list(zip(*flat)) if flat else [[] for _ in range(7)]
+    cols = list(zip(*flat)) if flat else [[] for _ in range(8)]
     return Bonds(start=start, partner=np.asarray(cols[0], dtype=np.int32), rest=np.asarray(cols[1], dtype=float),
                  kn=np.asarray(cols[2], dtype=float), kt=np.asarray(cols[3], dtype=float),
                  gn=np.asarray(cols[4], dtype=float), gt=np.asarray(cols[5], dtype=float),
-                 mu=np.asarray(cols[6], dtype=float))
+                 mu=np.asarray(cols[6], dtype=float), cohesion=np.asarray(cols[7], dtype=float))
 
 
 @dataclass

@@ -51,6 +51,10 @@ def test_stone_engines_agree_and_the_bonded_representation_is_measured(tmp_path)
     # force when unloaded, so the bottom spheres roll and the stone tips over later than the
     # clump (measured: 0.17 of the travel, above the 3 %; reported, not hidden).
     assert 0.0 < bonded.value < 0.5 and np.isfinite(bonded.value)
+    # glued bonds (bond_cohesion = 1e12 N), 100 times stiffer, are the rigid limit of bonded spheres:
+    # they follow the clump within the 3 % (measured 0.0061)
+    glued = by_name["warp_dem (glued bonds, 100 k_n) vs liggghts: centre-of-mass path"]
+    assert glued.passed and 0.0 < glued.value < 0.03
 
 
 def test_other_codes_trajectories_are_compared_in_the_documented_layout(tmp_path):

@@ -26,9 +26,9 @@ def _contact(inp: wp.array(dtype=wp.vec3d), par: wp.array(dtype=wp.float64), fla
 @wp.kernel
 def _bond(inp: wp.array(dtype=wp.vec3d), par: wp.array(dtype=wp.float64), flags: wp.array(dtype=wp.int32),
           out: wp.array(dtype=wp.vec3d)):
-    # par: distance, rest, cri, crj, kn, kt, gn, gt, mu, dt
+    # par: distance, rest, cri, crj, kn, kt, gn, gt, mu, dt, cohesion
     f, t, s = laws.bond_force(inp[0], par[0], par[1], inp[1], inp[2], inp[3], par[2], par[3], par[4], par[5],
-                              par[6], par[7], par[8], inp[4], par[9], flags[0], flags[1])
+                              par[6], par[7], par[8], par[10], inp[4], par[9], flags[0], flags[1])
     out[0] = f
     out[1] = t
     out[2] = s
@@ -76,9 +76,9 @@ def contact(en, vr, wi, wj, shear, overlap, cri, crj, kn, kt, gn, gt, mu, dt, up
     return out.numpy()
 
 
-def bond(en, vr, wi, wj, shear, distance, rest, cri, crj, kn, kt, gn, gt, mu, dt, update=1, cap_total=0):
+def bond(en, vr, wi, wj, shear, distance, rest, cri, crj, kn, kt, gn, gt, mu, dt, update=1, cap_total=0, cohesion=0.0):
     inp = wp.array(np.array([en, vr, wi, wj, shear], dtype=float), dtype=wp.vec3d)
-    par = wp.array(np.array([distance, rest, cri, crj, kn, kt, gn, gt, mu, dt]), dtype=wp.float64)
+    par = wp.array(np.array([distance, rest, cri, crj, kn, kt, gn, gt, mu, dt, cohesion]), dtype=wp.float64)
     out = wp.zeros(3, dtype=wp.vec3d)
     wp.launch(_bond, 1, inputs=[inp, par, wp.array([update, cap_total], dtype=wp.int32), out])
     return out.numpy()
@@ -175,6 +175,17 @@ def test_bond_has_no_tangential_force_unless_compressed():
         assert f[0] == 0.0 and np.all(s == 0.0)
     f, _, s = bond(EZ, ZERO, ZERO, ZERO, shear, 0.399, 0.4, 0.2, 0.2, 4e6, 1e6, 0.0, 0.0, 0.5, 1e-5)
     assert f[0] == pytest.approx(-1e6 * 1e-4, rel=1e-12)  # compressed by 4000 N: spring holds 100 N < 2000 N
+
+
+def test_bond_cohesion_holds_the_tangential_force_in_tension():
+    shear = v3(1e-4, 0, 0)  # the spring asks 100 N
+    args = (EZ, ZERO, ZERO, ZERO, shear, 0.401, 0.4, 0.2, 0.2, 4e6, 1e6, 0.0, 0.0, 0.5, 1e-5)  # 4000 N of tension
+    f, _, s = bond(*args, cohesion=30.0)  # Mohr-Coulomb: |Ft| <= 30 N + 0.5 max(Fn, 0)
+    assert f[0] == pytest.approx(-30.0, rel=1e-12) and s[0] == pytest.approx(3e-5, rel=1e-12)
+    f, _, s = bond(*args, cohesion=1e12)  # glued
+    assert f[0] == pytest.approx(-100.0, rel=1e-12) and s[0] == pytest.approx(1e-4, rel=1e-12)
+    f, _, _ = bond(*args[:5], 0.399, *args[6:], cohesion=30.0)  # compressed by 4000 N: limit 2030 N
+    assert f[0] == pytest.approx(-100.0, rel=1e-12)
 
 
 @pytest.mark.parametrize("p, point, kind, index", [
