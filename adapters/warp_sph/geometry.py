@@ -38,16 +38,15 @@ class Particles:
         return len(self.rho)
 
 
-def _axis_points(lo: float, hi: float, dp: float, exact: bool = False) -> np.ndarray:
-    """Lattice coordinates at (i + 1/2) dp from lo; ``exact`` spaces them to tile [lo, hi] exactly."""
+def _axis_points(lo: float, hi: float, dp: float) -> np.ndarray:
+    """Lattice coordinates at (i + 1/2) dp from lo, as many as round((hi - lo) / dp) (at least one)."""
     n = max(1, int(round((hi - lo) / dp)))
-    step = (hi - lo) / n if exact else dp
-    return lo + (np.arange(n) + 0.5) * step
+    return lo + (np.arange(n) + 0.5) * dp
 
 
-def lattice_box(lo, hi, dp: float, exact: bool = False) -> np.ndarray:
-    """Points at lo + (i + 1/2) dp filling [lo, hi] (extent rounded to whole dp, or tiled exactly)."""
-    axes = [_axis_points(lo[k], hi[k], dp, exact) for k in range(3)]
+def lattice_box(lo, hi, dp: float) -> np.ndarray:
+    """Points at lo + (i + 1/2) dp filling [lo, hi] (extent rounded to whole dp)."""
+    axes = [_axis_points(lo[k], hi[k], dp) for k in range(3)]
     g = np.meshgrid(*axes, indexing="ij")
     return np.stack([c.ravel() for c in g], axis=1)
 
@@ -252,7 +251,7 @@ def build(case, p: SphParameters) -> Particles:
     )
 
 
-def pore_water_summary(rows: list[tuple[int, int, float]]) -> str:
+def pore_water_summary(rows: list[tuple[int, int, float, int]]) -> str:
     """One line on how much of the beds' water (porosity x box volume) their particles hold.
 
     At rest the fluid force on a bed counts its pore water (docs/coupling.md), so a user sees it
