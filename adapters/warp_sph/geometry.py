@@ -251,6 +251,12 @@ def build(case, p: SphParameters) -> Particles:
     )
 
 
+def bed_totals(rows: list[tuple[int, int, float, int]]) -> list[tuple[int, float]]:
+    """(particles kept, particles asked) per bed, in bed order, from ``Particles.pore_water`` rows."""
+    return [(sum(r[1] for r in rows if r[3] == d), sum(r[2] for r in rows if r[3] == d))
+            for d in sorted({r[3] for r in rows})]
+
+
 def pore_water_summary(rows: list[tuple[int, int, float, int]]) -> str:
     """One line on how much of the beds' water (porosity x box volume) their particles hold.
 
@@ -261,8 +267,8 @@ def pore_water_summary(rows: list[tuple[int, int, float, int]]) -> str:
         return ""
     kept = sum(r[1] for r in rows)
     asked = sum(r[2] for r in rows)
-    beds = sorted({r[3] for r in rows})
-    misses = [100.0 * (sum(r[1] for r in rows if r[3] == d) / sum(r[2] for r in rows if r[3] == d) - 1.0) for d in beds]
+    beds = bed_totals(rows)
+    misses = [100.0 * (k / a - 1.0) for k, a in beds]
     worst = f"; beds {', '.join(f'{m:+.1f} %' for m in misses)}" if len(beds) > 1 else ""
     return (f"pore water at the start: {kept} particles in {len(rows)} bed box(es) hold {100.0 * kept / asked:.1f} % of the water "
             f"their porosity asks ({asked:.1f} particles){worst}")

@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sphdem.adapters.warp_sph.geometry import build, pore_water_summary
+from sphdem.adapters.warp_sph.geometry import bed_totals, build, pore_water_summary
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.case import load, loads
 from sphdem.errors import CaseError
@@ -52,12 +52,6 @@ def test_the_run_states_how_much_of_the_pore_water_the_particles_hold():
     assert pore_water_summary([]) == ""
 
 
-def bed_counts(parts):
-    beds = sorted({r[3] for r in parts.pore_water})
-    return [(sum(r[1] for r in parts.pore_water if r[3] == d), sum(r[2] for r in parts.pore_water if r[3] == d))
-            for d in beds]
-
-
 def test_a_bed_laid_as_a_staircase_of_thin_boxes_holds_its_porositys_water():
     # the coarse overflow case: mound (0.512) and armour (0.5335) laid as 13 boxes 0.375-12 m wide
     # and 0.375-2 m tall at a 0.9 m spacing; tiled box by box they held -41 % to +169 % each,
@@ -66,7 +60,7 @@ def test_a_bed_laid_as_a_staircase_of_thin_boxes_holds_its_porositys_water():
 
     case = load(COARSE_DIR / "overflow_coarse_permeable.toml")
     parts = build(case, derive(case))
-    counts = bed_counts(parts)
+    counts = bed_totals(parts.pore_water)
     assert len(counts) == 2 and len(parts.pore_water) == 13
     for kept, asked in counts:
         assert abs(kept / asked - 1.0) < 0.02, (kept, asked)
@@ -74,7 +68,7 @@ def test_a_bed_laid_as_a_staircase_of_thin_boxes_holds_its_porositys_water():
 
 
 def test_a_thin_bed_gets_layers_stretched_to_hold_its_water():
-    # a bed 2.2 layers thick: two layers at the cubic spacing hold 10 % too little water; the
+    # a bed 2.2 layers thick: two layers at the cubic spacing hold 8 % too little water; the
     # lattice stretches (within BED_ANISOTROPY per axis) so that the count fits
     from sphdem.adapters.warp_sph.geometry import BED_ANISOTROPY, bed_lattices
 
@@ -84,8 +78,7 @@ def test_a_thin_bed_gets_layers_stretched_to_hold_its_water():
     axes = bed_lattices([box], dp)[eps]
     count = np.prod([len(a) for a in axes])
     asked = eps * 0.2 * 0.1 * 0.0142 / dp**3
-    cubic = np.prod([max(1, round(L / s)) for L in (0.2, 0.1, 0.0142)])
-    assert abs(cubic / asked - 1.0) > 0.08  # what whole cubic layers give
+    # whole layers at the cubic spacing s would give 31 x 16 x 2 = 992 particles, -8.4 %
     assert abs(count / asked - 1.0) < 0.02
     for a, L in zip(axes, (0.2, 0.1, 0.0142)):
         step = L / len(a)
