@@ -68,7 +68,8 @@ def check_coupled_case(case) -> None:
         raise CaseError("coupling", "section required when both [sph] and [dem] (engine other than 'none') are given")
     if sph.dt <= 0:
         raise CaseError("sph.dt", "a coupled run needs a fixed SPH time step (dt > 0) to keep the DEM in step")
-    if any(c.model_of(g) == "permeable" for g in {s.group for s in dem.spheres} | {b.group for b in dem.bodies}):
+    groups = {s.group for s in dem.spheres} | {b.group for b in dem.bodies}
+    if any(c.model_of(g) == "permeable" for g in groups):
         # in a bed the pressure answers the intrinsic density (eps rho)/eps: sound runs at c0/sqrt(eps)
         from sphdem.adapters.warp_sph.parameters import derive, stability_limit
 
@@ -79,6 +80,15 @@ def check_coupled_case(case) -> None:
             raise CaseError("sph.dt", f"{sph.dt:g} s exceeds the CFL limit {limit:.4g} s inside a bed of porosity "
                             f"{c.porosity_min:g} (coupling.porosity_min), where sound runs at c0/sqrt(eps) = "
                             f"{c_bed:.4g} m/s")
+    pinned = sorted(g for g in groups if c.model_of(g) == "impermeable")
+    if pinned and c.sph_steps_per_exchange > 1 and not c.freeze_dem:
+        # the pinned particles' force answers the spheres' motion through the fluid's pressure, a
+        # stiff coupling: held over more SPH steps it lags the motion and feeds it (docs/coupling.md)
+        raise CaseError("coupling.sph_steps_per_exchange",
+                        f"{c.sph_steps_per_exchange} with impermeable group(s) {', '.join(pinned)}: the impermeable "
+                        "model needs an exchange every SPH step (1), unless coupling.freeze_dem holds the spheres; "
+                        "held longer, its pressure force lags the stones and drives them (coarse overflow case: "
+                        "armour moved 0.093 m at 2 and 0.30 m at 5 against 0.058 m at 1 in 0.6 s)")
     exchange = c.sph_steps_per_exchange * sph.dt
     n_dem = exchange / dem.dt
     if abs(n_dem - round(n_dem)) > 1e-6 * n_dem or round(n_dem) < 1:
@@ -88,11 +98,10 @@ def check_coupled_case(case) -> None:
     if radii and c.support < 2 * max(radii):
         raise CaseError("coupling.support", f"{c.support:g} m is less than the largest DEM diameter "
                         f"{2 * max(radii):g} m")
-    known = {s.group for s in dem.spheres} | {b.group for b in dem.bodies}
     for i, g in enumerate(c.groups):
-        if g.group not in known:
+        if g.group not in groups:
             raise CaseError(f"coupling.groups[{i}].group",
-                            f"no DEM body group named {g.group!r} (groups: {', '.join(sorted(known)) or 'none'})")
+                            f"no DEM body group named {g.group!r} (groups: {', '.join(sorted(groups)) or 'none'})")
     for name in ("frame_interval", "probe_interval", "checkpoint_interval"):
         value = getattr(case.output, name)
         if value > 0 and abs(value / exchange - round(value / exchange)) > 1e-6 * (value / exchange):

@@ -11,12 +11,13 @@ from test_momentum import CASE  # tests are collected as top-level modules
 
 
 def run(tmp_path: Path, device: str, model: str, skin: float, graph: bool):
-    text = CASE.format(model=model, per=4).replace("[sph]\n", f"[sph]\nsort_skin = {skin}\n", 1)
+    per = 4 if model == "permeable" else 1  # the impermeable model exchanges every step (coupling.case)
+    text = CASE.format(model=model, per=per).replace("[sph]\n", f"[sph]\nsort_skin = {skin}\n", 1)
     text = text.replace("[coupling]\n", f"[coupling]\ncuda_graph = {'true' if graph else 'false'}\n", 1)
     case = loads(text, str(tmp_path / f"g{int(graph)}.toml"))
     sim = CoupledSimulation(case, device, tmp_path / f"g{int(graph)}")
     try:
-        sim.advance(0.004)  # 160 steps, 40 exchanges: the first eager, then recorded and replayed
+        sim.advance(0.004)  # 160 steps: the first exchange interval eager, then recorded and replayed
         h = sim.solver.host_arrays()
         return h["x"], h["rho"], sim.dem.positions().numpy(), sim._graph is not None
     finally:

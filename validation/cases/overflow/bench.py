@@ -14,6 +14,7 @@ import warp as wp
 
 from sphdem.case import load
 from sphdem.couplers.bench import graph_modes, time_case
+from sphdem.errors import CaseError
 from sphdem.validation.runs import variant
 
 DEFAULT = Path(__file__).parent / "coarse" / "overflow_coarse_permeable.toml"
@@ -42,8 +43,12 @@ def main(args) -> int:
         for engine in args.engine.split(","):
             for per in pers:
                 for graph in graph_modes(args.graph, device):
-                    case = variant(base, dem={"engine": engine},
-                                   coupling={"settle_time": 0.0, "sph_steps_per_exchange": per, "cuda_graph": graph})
+                    try:
+                        case = variant(base, dem={"engine": engine}, coupling={
+                            "settle_time": 0.0, "sph_steps_per_exchange": per, "cuda_graph": graph})
+                    except CaseError as e:  # e.g. an impermeable case needs an exchange every step
+                        print(f"{engine:>9} {per:>5d}: not run: {e}", flush=True)
+                        break
                     t = time_case(case, device, work / f"{engine}_{per}_{int(graph)}", args.steps, 10)
                     if t is None:
                         break
