@@ -39,7 +39,8 @@ class Coupling:
         "the symmetric m (p_a/rho*_a^2 + p_b/rho*_b^2) grad W and m v_ab . grad W of the plain SPH pass")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
-        "computed once per exchange and held, the pressure share is summed over its steps", check=positive)
+        "computed once per exchange and held, the pressure share is summed over its steps; impermeable groups need 1 "
+        "(unless freeze_dem)", check=positive)
     cuda_graph: bool = key(True, doc="on CUDA, record the SPH steps of one exchange interval (coupler kernels "
                            "included) once as a CUDA graph and replay it (symplectic integrator; fewer launches)")
     default_model: Model = key("permeable", doc="model of body groups not listed in [[coupling.groups]]")
