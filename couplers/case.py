@@ -37,6 +37,11 @@ class Coupling:
         "-(1/rho*_a) sum V_b (p_a + p_b) grad W with rho*_a sum V_b v_ab . grad W (Colagrossi-Landrini; consistent "
         "where the superficial density eps rho jumps at a bed's surface, water at rest stays at rest); density = "
         "the symmetric m (p_a/rho*_a^2 + p_b/rho*_b^2) grad W and m v_ab . grad W of the plain SPH pass")
+    pinned_mass: Literal["volume", "fluid"] = key(
+        "volume", doc="mass of the SPH particles pinned on impermeable spheres: volume = rho0 times the volume of "
+        "bed each stands for, 1 / sum_b W_ab over its neighbours (at most dp^3), so that a bed of spheres closer "
+        "than dp is a continuum of the fluid's density; fluid = the fluid particles' rho0 dp^3 (the seed's, "
+        "exact for spheres dp apart; a crowded bed then pushes itself apart at release, docs/coupling.md)")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
         "computed once per exchange and held, the pressure share is summed over its steps; impermeable groups need 1 "

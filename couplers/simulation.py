@@ -51,7 +51,18 @@ class CoupledSimulation(FluidSimulation):
                 f"{c.dem_steps} DEM steps per exchange every {c.steps_per_exchange} SPH step(s)); "
                 f"{models['permeable']} permeable, {models['impermeable']} impermeable; coupling support "
                 f"{self.case.coupling.support:g} m, drag {self.case.coupling.drag}, overlap "
-                f"{'on' if c.overlap else 'off'}")
+                f"{'on' if c.overlap else 'off'}" + self._pinned_summary())
+
+    def _pinned_summary(self) -> str:
+        s = self.solver
+        if self.coupler.n_pinned == 0:
+            return ""
+        if "mass" not in s.state:
+            return "\n  pinned particles: the fluid's mass rho0 dp^3 ([coupling].pinned_mass = \"fluid\")"
+        pinned = s.state["kind"].numpy() == 2
+        v = s.state["mass"].numpy()[pinned] / (s.params.rho0 * s.params.dp**3)
+        return (f"\n  pinned particles: the bed volume each stands for, median {np.median(v):.3f} dp^3 "
+                f"(5-95 % {np.percentile(v, 5):.3f}-{np.percentile(v, 95):.3f})")
 
     def prepare(self) -> None:
         """Fresh runs only (not resumed): relax the fluid around the fixed spheres before t = 0

@@ -297,6 +297,32 @@ def _corners(lo, hi):
     return [np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
 
 
+def pinned_volumes(x: np.ndarray, pinned: np.ndarray, support: float, dp: float, box=None) -> np.ndarray:
+    """Volume (m^3) each pinned particle stands for: 1 / sum_b W(|x_a - x_b|, support) over all
+    particles ``x`` (itself included), at most dp^3, for the rows ``pinned`` of ``x``.
+
+    The number-density volume of multiphase SPH (Hu & Adams 2006): where spheres lie closer than
+    the fluid's dp, particles of the fluid's mass rho0 dp^3 would make the bed several times
+    denser than the water and their pressure term push it apart at uniform pressure. ``box``:
+    (lower corner, lengths) of a periodic box (lengths inf along open axes), or None.
+    """
+    x = np.asarray(x, dtype=float)
+    q = x[pinned]
+    if box is not None:
+        lo, size = (np.asarray(v, dtype=float) for v in box)
+        size = np.where(np.isfinite(size), size, 4.0 * (np.ptp(x, axis=0) + support) + 1.0)
+        x, q = np.mod(x - lo, size), np.mod(q - lo, size)
+        tree, tq = cKDTree(x, boxsize=size), cKDTree(q, boxsize=size)
+    else:
+        tree, tq = cKDTree(x), cKDTree(q)
+    pairs = tq.sparse_distance_matrix(tree, support, output_type="ndarray")  # self pairs at r = 0 included
+    r = pairs["v"] / support
+    alpha = 21.0 / (2.0 * np.pi * support**3)
+    w = alpha * (1.0 - r) ** 4 * (4.0 * r + 1.0)
+    total = np.bincount(pairs["i"], weights=w, minlength=len(q))
+    return np.minimum(1.0 / total, dp**3)
+
+
 def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: SphParameters, case) -> Particles:
     """``parts`` plus SPH particles pinned to DEM spheres (kind 2, body = DEM row), fluid removed
     where it overlaps them (closer than 0.75 dp). Their density is the fluid's at rest at their depth."""

@@ -18,7 +18,7 @@ _CACHE = {}
 
 
 def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool,
-                       porous: bool = False, porous_pressure: str = "volume"):
+                       porous: bool = False, porous_pressure: str = "volume", own_mass: bool = False):
     """The interaction kernel for one combination of options (built once, then cached).
 
     ``porous``: the density carried is the superficial eps rho (volume-averaged SPH); the
@@ -28,15 +28,19 @@ def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: b
     rho = (eps rho)/eps, the neighbours' from ``inv_eps`` = 1/eps. ``porous_pressure`` ([coupling]
     key): "volume" takes the pressure term and continuity in the volume-weighted forms
     (:func:`laws.pressure_acceleration_volume`), "density" in those of the plain pass.
+    ``own_mass``: each neighbour's mass is read from ``mass`` (kg, one per particle) instead of the
+    fluid's ``c.mass``: the pinned particles of the impermeable model carry the volume of bed they
+    stand for (``geometry.pinned_volumes``). Without it ``mass`` is never read.
     """
-    key = (periodic, reach, diffusion, artificial, laminar, porous, porous and porous_pressure == "volume")
+    key = (periodic, reach, diffusion, artificial, laminar, porous, porous and porous_pressure == "volume",
+           own_mass)
     if key not in _CACHE:
         _CACHE[key] = _build(*key)
     return _CACHE[key]
 
 
 def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool,
-           volume: bool):
+           volume: bool, own_mass: bool):
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
 
@@ -46,7 +50,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                  ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float),
                  stats: wp.array(dtype=float), want_stats: int, restart: int,
                  acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
-                 acc_pressure_sum: wp.array(dtype=wp.vec3)):
+                 acc_pressure_sum: wp.array(dtype=wp.vec3), mass: wp.array(dtype=float)):
         # xr = (x, y, z, rho), rho < 0 marking a particle that is not fluid; vp = (vx, vy, vz, p/rho^2)
         i = wp.tid()
         a4 = xr[i]
@@ -56,7 +60,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
         va = wp.vec3(u4[0], u4[1], u4[2])
         P_a = u4[3]
         ka = kind[i]
-        m = c.mass
+        m_fluid = c.mass
         acc_a = wp.vec3(0.0, 0.0, 0.0)
         acc_p = wp.vec3(0.0, 0.0, 0.0)
         drho_a = float(0.0)
@@ -83,6 +87,9 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                         r2 = wp.dot(d, d)
                         if r2 < k.h2 and j != i:
                             rho_b = wp.abs(b4[3])
+                            m = m_fluid
+                            if wp.static(own_mass):
+                                m = mass[j]
                             w4 = vp[j]
                             vab = va - wp.vec3(w4[0], w4[1], w4[2])
                             r = wp.sqrt(r2)

@@ -18,8 +18,8 @@ from sphdem.errors import SimulationAborted
 
 from . import kernels_grid as kg
 from . import kernels_integrate as ki
-from .constants import FLUID, kernel_constants, make_constants
-from .geometry import build, with_pinned
+from .constants import FLUID, PINNED, kernel_constants, make_constants
+from .geometry import build, pinned_volumes, with_pinned
 from .grid import CellList, make_grid
 from .kernels_forces import interaction_kernel
 from .parameters import derive
@@ -55,6 +55,7 @@ class SphSolver:
         self.pore_water = parts.pore_water  #: (box, particles kept, particles asked, bed) per bed box
         self.periodic = tuple(a in case.domain.periodic for a in "xyz")
         d = self.device
+        mass = self._pinned_mass(parts, p, case) if pinned is not None else None
 
         def arr(a, dtype):
             return wp.array(np.ascontiguousarray(a), dtype=dtype, device=d)
@@ -67,6 +68,8 @@ class SphSolver:
             # porosity (1 without permeable coupling) and coupling acceleration, m/s^2
             "eps": arr(np.ones(self.n, dtype=np.float32), float), "ext": arr(np.zeros((self.n, 3), np.float32), wp.vec3),
         }
+        if mass is not None:
+            self.state["mass"] = arr(mass.astype(np.float32), float)  #: per particle, kg (pinned beds)
         if self.integrator == "verlet":
             self.state["v_prev"] = wp.clone(self.state["v"])
             self.state["rho_prev"] = wp.clone(self.state["rho"])
@@ -104,7 +107,8 @@ class SphSolver:
         self.porous = porous
         form = case.coupling.porous_pressure if case.coupling is not None else "volume"
         self.kernel = interaction_kernel(any(self.periodic), reach, sph.density_diffusion,
-                                         sph.artificial_viscosity > 0, p.nu > 0, porous, form)
+                                         sph.artificial_viscosity > 0, p.nu > 0, porous, form, mass is not None)
+        self._no_mass = wp.zeros(1, dtype=float, device=d)  # the kernel's mass argument when it reads none
         self.coupling = None
         self.motion = self._motion(parts.motion)
         self.pumps = self._pumps(case.recycling)
@@ -127,6 +131,18 @@ class SphSolver:
         self.sort()  # a valid cell list from the start (probes at t = 0)
 
     # ---- set-up helpers ----------------------------------------------------------------------
+
+    def _pinned_mass(self, parts, p, case) -> np.ndarray | None:
+        """Per-particle mass (kg) when the pinned particles carry their own ([coupling].pinned_mass)."""
+        if case.coupling is not None and case.coupling.pinned_mass == "fluid":
+            return None
+        dom = case.domain
+        size = [dom.max[k] - dom.min[k] if self.periodic[k] else np.inf for k in range(3)]
+        box = (dom.min, size) if any(self.periodic) else None
+        pinned = np.nonzero(parts.kind == PINNED)[0]
+        mass = np.full(parts.n, p.mass)
+        mass[pinned] = p.rho0 * pinned_volumes(parts.x, pinned, p.support, p.dp, box)
+        return mass
 
     def _motion(self, rows) -> ki.Motion:
         m = ki.Motion()
@@ -199,7 +215,7 @@ class SphSolver:
         wp.launch(self.kernel, dim=self.n,
                   inputs=[self.xr, self.vp, s["kind"], self.cells.offsets, self.grid, self.kconst, self.const,
                           s["ext"], s["eps"], s.get("inv_eps", s["eps"]), self.stats, int(want_stats), restart],
-                  outputs=[self.acc, self.drho, out], device=self.device)
+                  outputs=[self.acc, self.drho, out, s.get("mass", self._no_mass)], device=self.device)
 
     def step(self) -> None:
         """One time step (dt chosen on the device, clamped to land on ``until``)."""

@@ -1,0 +1,85 @@
+"""The impermeable model on a bed of spheres closer than dp: at rest each sphere gets its buoyancy.
+
+A frozen simple cubic bed of spheres dp/2 apart (radius dp/4) hangs in water at rest. Its pinned
+particles stand for dp^3/8 of bed each. With that volume as their mass ([coupling].pinned_mass =
+"volume") the pressure term over the bed is a consistent gradient and each sphere away from the
+bed's surface (at least one support inside) gets rho g V_dem upward; with the fluid's mass
+rho0 dp^3 ("fluid", the seed's) the same term counts the bed (dp / (dp/2))^3 = 8 times.
+"""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdem.case import loads
+from sphdem.couplers.simulation import CoupledSimulation
+
+CASE = """
+[domain]
+min = [0.0, 0.0, -0.1]
+max = [0.36, 0.36, 0.5]
+periodic = ["x", "y"]
+[physics]
+density = 1000.0
+viscosity = 1.0e-3
+[sph]
+dp = 0.02
+dt = 1.0e-4
+artificial_viscosity = 0.05
+[[fluid]]
+min = [0.0, 0.0, 0.0]
+max = [0.36, 0.36, 0.4]
+[[walls]]
+type = "tank"
+min = [0.0, 0.0, 0.0]
+max = [0.36, 0.36, 0.5]
+open = ["+z", "-x", "+x", "-y", "+y"]
+[dem]
+engine = "warp_dem"
+dt = 1.0e-4
+[[dem.materials]]
+name = "rock"
+density = 2650.0
+stiffness_normal = 1000.0
+[[dem.spheres]]
+group = "bed"
+material = "rock"
+radius = 0.005
+min = [0.08, 0.08, 0.1]
+max = [0.28, 0.28, 0.28]
+[coupling]
+support = 0.05
+default_model = "impermeable"
+pinned_mass = "{mass}"
+freeze_dem = true
+[run]
+end_time = 0.001
+"""
+
+
+def interior_forces(tmp_path: Path, mass: str) -> np.ndarray:
+    """Vertical force / buoyancy of the spheres at least one SPH support inside the bed, first step."""
+    case = loads(CASE.format(mass=mass), str(tmp_path / "bed.toml"))
+    sim = CoupledSimulation(case, "cpu", tmp_path / mass)
+    try:
+        sim.advance(case.sph.dt)
+        c = sim.coupler
+        buoyancy = case.physics.density * 9.81 * c.volume.numpy()[: c.n_dem]
+        fz = c.fpin.numpy()[: c.n_dem, 2]
+        x, h = sim.dem.positions().numpy(), sim.solver.params.support
+        inner = np.all((x >= x.min(axis=0) + h - 1e-6) & (x <= x.max(axis=0) - h + 1e-6), axis=1)
+        assert inner.sum() >= 300  # 8 x 8 x 6 spheres
+        return fz[inner] / buoyancy[inner]
+    finally:
+        sim.close()
+
+
+def test_pinned_particles_with_their_bed_volume_give_each_sphere_its_buoyancy(tmp_path: Path):
+    ratio = interior_forces(tmp_path, "volume")
+    assert ratio.mean() == pytest.approx(1.0, abs=0.02)  # measured 1.001
+    assert np.all(np.abs(ratio - 1.0) < 0.10)  # measured 0.942 - 1.077
+
+
+def test_pinned_particles_with_the_fluid_mass_count_a_crowded_bed_eight_times(tmp_path: Path):
+    ratio = interior_forces(tmp_path, "fluid")
+    assert ratio.mean() == pytest.approx(8.0, rel=0.02)  # measured 7.958
