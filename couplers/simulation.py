@@ -8,6 +8,7 @@ import warp as wp
 
 from sphdem.adapters.dem_build import build_particles
 from sphdem.adapters.dem_engine import make_engine
+from sphdem.adapters.warp_sph.constants import PINNED
 from sphdem.adapters.warp_sph.probes import Probes
 from sphdem.adapters.warp_sph.simulation import FluidSimulation
 from sphdem.adapters.warp_sph.solver import SphSolver
@@ -59,7 +60,7 @@ class CoupledSimulation(FluidSimulation):
             return ""
         if "mass" not in s.state:
             return "\n  pinned particles: the fluid's mass rho0 dp^3 ([coupling].pinned_mass = \"fluid\")"
-        pinned = s.state["kind"].numpy() == 2
+        pinned = s.state["kind"].numpy() == PINNED
         v = s.state["mass"].numpy()[pinned] / (s.params.rho0 * s.params.dp**3)
         return (f"\n  pinned particles: the bed volume each stands for, median {np.median(v):.3f} dp^3 "
                 f"(5-95 % {np.percentile(v, 5):.3f}-{np.percentile(v, 95):.3f})")

@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from sphdem.adapters.warp_sph.geometry import pinned_volumes
+from sphdem.adapters.warp_sph.geometry import lattice_box, pinned_volumes
 
 
 def lattice(n: int, s: float) -> np.ndarray:
-    g = np.arange(n) * s
-    return np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    """n^3 points at (i + 1/2) s: the box [0, n s) tiled exactly, in meshgrid (ij) order."""
+    return lattice_box((0.0, 0.0, 0.0), (n * s,) * 3, s)
 
 
 def test_a_lattice_point_stands_for_one_cell():
@@ -24,7 +24,7 @@ def test_a_lone_particle_keeps_the_fluid_volume():
 
 def test_periodic_images_count_across_the_box():
     s, h, n = 0.01, 0.03, 8
-    x = lattice(n, s) + 0.5 * s  # the box [0, n s) tiled exactly
+    x = lattice(n, s)
     corner = np.array([0])
     wrapped = pinned_volumes(x, corner, h, dp=1.0, box=((0.0, 0.0, 0.0), (n * s, n * s, n * s)))
     open_box = pinned_volumes(x, corner, h, dp=1.0)
