@@ -42,6 +42,12 @@ class Coupling:
         "bed each stands for, 1 / sum_b W_ab over its neighbours (at most dp^3), so that a bed of spheres closer "
         "than dp is a continuum of the fluid's density; fluid = the fluid particles' rho0 dp^3 (the seed's, "
         "exact for spheres dp apart; a crowded bed then pushes itself apart at release, docs/coupling.md)")
+    pinned_force_from: Literal["all", "fluid"] = key(
+        "all", doc="neighbours whose pressure and viscous terms push a pinned particle (and so its sphere): "
+        "all = fluid, wall and other pinned particles alike (the bed's pinned particles carry the hydrostatic "
+        "pressure through it, so each sphere at rest gets its buoyancy); fluid = fluid particles only, walls and "
+        "other spheres reaching it through the DEM's contacts alone (DualSPHysics' rule for floating bodies "
+        "with DEM contacts; a bed then takes the water's push on its wetted surface, docs/coupling.md)")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
         "computed once per exchange and held, the pressure share is summed over its steps; impermeable groups need 1 "

@@ -7,7 +7,7 @@ the model choices, so unused terms cost nothing.
 import warp as wp
 
 from .cells import Grid, cell_coord, cell_fraction, row_range, separation
-from .constants import FLUID, WALL, SphConstants
+from .constants import FLUID, PINNED, WALL, SphConstants
 from .laws import (KernelConstants, artificial_viscosity_acceleration, continuity_rate, continuity_rate_volume,
                    diffusion_fourtakas, diffusion_molteni, kernel_gradient_factor, laminar_viscosity_acceleration,
                    monaghan_mu, pressure_acceleration, pressure_acceleration_volume)
@@ -18,7 +18,8 @@ _CACHE = {}
 
 
 def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool,
-                       porous: bool = False, porous_pressure: str = "volume", own_mass: bool = False):
+                       porous: bool = False, porous_pressure: str = "volume", own_mass: bool = False,
+                       pinned_from_fluid_only: bool = False):
     """The interaction kernel for one combination of options (built once, then cached).
 
     ``porous``: the density carried is the superficial eps rho (volume-averaged SPH); the
@@ -31,16 +32,20 @@ def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: b
     ``own_mass``: each neighbour's mass is read from ``mass`` (kg, one per particle) instead of the
     fluid's ``c.mass``: the pinned particles of the impermeable model carry the volume of bed they
     stand for (``geometry.pinned_volumes``). Without it ``mass`` is never read.
+    ``pinned_from_fluid_only`` ([coupling].pinned_force_from = "fluid"): a pinned particle's pressure and
+    viscous acceleration sums its fluid neighbours only; walls and other spheres reach its sphere through
+    the DEM's contacts instead (its continuity still sums every neighbour, and fluid particles are pushed
+    by pinned ones as before).
     """
     key = (periodic, reach, diffusion, artificial, laminar, porous, porous and porous_pressure == "volume",
-           own_mass)
+           own_mass, pinned_from_fluid_only)
     if key not in _CACHE:
         _CACHE[key] = _build(*key)
     return _CACHE[key]
 
 
 def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool,
-           volume: bool, own_mass: bool):
+           volume: bool, own_mass: bool, pinned_from_fluid_only: bool):
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
 
@@ -101,7 +106,10 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                 drho_a += continuity_rate_volume(m, rho_a, inv_rho_b, F, vr)
                             else:
                                 drho_a += continuity_rate(m, F, vr)
-                            if ka != WALL:
+                            pushes = ka != WALL
+                            if wp.static(pinned_from_fluid_only):
+                                pushes = pushes and (ka != PINNED or b4[3] > 0.0)  # b4[3] > 0: b is fluid
+                            if pushes:
                                 if wp.static(volume):
                                     acc_p += pressure_acceleration_volume(m, Q_a, w4[3] * rho_b, inv_rho_a,
                                                                           inv_rho_b, F, d)

@@ -106,8 +106,10 @@ class SphSolver:
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
         self.porous = porous
         form = case.coupling.porous_pressure if case.coupling is not None else "volume"
+        fluid_only = pinned is not None and case.coupling.pinned_force_from == "fluid"
         self.kernel = interaction_kernel(any(self.periodic), reach, sph.density_diffusion,
-                                         sph.artificial_viscosity > 0, p.nu > 0, porous, form, mass is not None)
+                                         sph.artificial_viscosity > 0, p.nu > 0, porous, form, mass is not None,
+                                         fluid_only)
         self._no_mass = wp.zeros(1, dtype=float, device=d)  # the kernel's mass argument when it reads none
         self.coupling = None
         self.motion = self._motion(parts.motion)

@@ -5,6 +5,8 @@ particles stand for dp^3/8 of bed each. With that volume as their mass ([couplin
 "volume") the pressure term over the bed is a consistent gradient and each sphere away from the
 bed's surface (at least one support inside) gets rho g V_dem upward; with the fluid's mass
 rho0 dp^3 ("fluid", the seed's) the same term counts the bed (dp / (dp/2))^3 = 8 times.
+With [coupling].pinned_force_from = "fluid" only fluid particles push pinned ones: the interior
+spheres get nothing and the bed's wetted surface takes the whole bed's buoyancy.
 """
 from pathlib import Path
 
@@ -51,16 +53,18 @@ max = [0.28, 0.28, 0.28]
 support = 0.05
 default_model = "impermeable"
 pinned_mass = "{mass}"
+pinned_force_from = "{force_from}"
 freeze_dem = true
 [run]
 end_time = 0.001
 """
 
 
-def interior_forces(tmp_path: Path, mass: str) -> np.ndarray:
-    """Vertical force / buoyancy of the spheres at least one SPH support inside the bed, first step."""
-    case = loads(CASE.format(mass=mass), str(tmp_path / "bed.toml"))
-    sim = CoupledSimulation(case, "cpu", tmp_path / mass)
+def first_step_forces(tmp_path: Path, mass: str, force_from: str = "all") -> tuple[np.ndarray, float]:
+    """Vertical force / buoyancy at the first step: of each sphere at least one SPH support inside
+    the bed, and of the whole bed."""
+    case = loads(CASE.format(mass=mass, force_from=force_from), str(tmp_path / "bed.toml"))
+    sim = CoupledSimulation(case, "cpu", tmp_path / f"{mass}_{force_from}")
     try:
         sim.advance(case.sph.dt)
         c = sim.coupler
@@ -69,17 +73,23 @@ def interior_forces(tmp_path: Path, mass: str) -> np.ndarray:
         x, h = sim.dem.positions().numpy(), sim.solver.params.support
         inner = np.all((x >= x.min(axis=0) + h - 1e-6) & (x <= x.max(axis=0) - h + 1e-6), axis=1)
         assert inner.sum() >= 300  # 8 x 8 x 6 spheres
-        return fz[inner] / buoyancy[inner]
+        return fz[inner] / buoyancy[inner], fz.sum() / buoyancy.sum()
     finally:
         sim.close()
 
 
 def test_pinned_particles_with_their_bed_volume_give_each_sphere_its_buoyancy(tmp_path: Path):
-    ratio = interior_forces(tmp_path, "volume")
+    ratio, _ = first_step_forces(tmp_path, "volume")
     assert ratio.mean() == pytest.approx(1.0, abs=0.02)  # measured 1.001
     assert np.all(np.abs(ratio - 1.0) < 0.10)  # measured 0.942 - 1.077
 
 
 def test_pinned_particles_with_the_fluid_mass_count_a_crowded_bed_eight_times(tmp_path: Path):
-    ratio = interior_forces(tmp_path, "fluid")
+    ratio, _ = first_step_forces(tmp_path, "fluid")
     assert ratio.mean() == pytest.approx(8.0, rel=0.02)  # measured 7.958
+
+
+def test_pinned_particles_pushed_by_the_fluid_alone_put_the_buoyancy_on_the_wetted_surface(tmp_path: Path):
+    ratio, whole = first_step_forces(tmp_path, "volume", force_from="fluid")
+    assert np.all(ratio == 0.0)  # no fluid particle within a support of them
+    assert whole == pytest.approx(1.0, abs=0.03)  # measured 1.003 (1.222 with "all")
