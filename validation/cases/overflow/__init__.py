@@ -10,9 +10,11 @@ DEM only, no water) that shows how much the stones move without any fluid, then 
   stone's nominal diameter Dm = 0.56 m: the head across the breakwater drives seepage through
   the mound under the caisson. Measured on the coarse case (1.8 s, Warp DEM, CPU): 0.400 m;
 - mound: the impermeable mean downstream displacement at most half the permeable one
-  (measured 0.026 / 0.400 = 0.07);
+  (measured 0.179 / 0.400 = 0.45 with the pinned particles at their bed volume; 0.026 with
+  the fluid's mass; 0.006 with [coupling].pinned_force_from = "fluid");
 - impermeable armour: mean downstream displacement at most IMPERMEABLE_MAX = 0.15 D
-  (D = 0.90 m). Measured 0.089 m = 0.099 D, no stone moved by a diameter;
+  (D = 0.90 m). Measured 0.139 m = 0.155 D (missed; 0.089 m with the fluid's mass, -0.045 m
+  with pinned_force_from = "fluid"), no stone moved by a diameter;
 - full runs only (10 s on the GPU; the coarse run ends before the nappe crosses the 12 m crown
   onto the armour; there the seepage alone moves the permeable armour 0.185 m against 0.089 m,
   0.082 against 0.088 m with the density form of the porous pressure term): permeable armour
