@@ -32,6 +32,9 @@ class Particles:
     #: per [[fluid]] box with porosity < 1: (box index, fluid particles kept, particles its porosity
     #: asks, bed = index of its porosity among the case's distinct porosities < 1)
     pore_water: list[tuple[int, int, float, int]] = field(default_factory=list)
+    #: per particle, the height (m, along -gravity) of the free surface over the open water
+    #: (porosity 1) it starts in (its box's, stacked) or, for walls and a bed's water, nearest to it
+    surface: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -235,10 +238,16 @@ def build(case, p: SphParameters) -> Particles:
     kept_box = np.concatenate(fbox)[keep]
     pore_water = [(k, int(np.sum(kept_box == k)), asked, bed) for k, asked, bed in pore_water]
 
-    # walls start with the hydrostatic density at their depth below the highest fluid surface,
-    # the density dynamic boundary particles settle to beside fluid at rest
-    surface = max(max(float(np.dot(c, -down)) for c in _corners(b.min, b.max)) for b in case.fluid)
-    w_rho = hydrostatic_density(surface - wx @ -down, p) if nw else np.zeros(0)
+    # walls start with the hydrostatic density at their depth below the surface of the water
+    # nearest to them, the density dynamic boundary particles settle to beside fluid at rest (with
+    # the highest surface instead, the floor under a lower pool, e.g. the overflow case's harbour
+    # 12.5 m below its upstream water, started that much too high and lifted the stones on it)
+    f_surface = np.concatenate([np.full(len(q), top) for q, top in zip(fx, surfaces)])[keep]
+    f_open = np.concatenate([np.full(len(q), b.porosity >= 1.0) for q, b in zip(fx, case.fluid)])[keep]
+    if f_open.any():  # a bed under a caisson has its own low top: take the open water's
+        f_surface[~f_open] = nearest_surface(fx_all[~f_open], fx_all[f_open], f_surface[f_open])
+    w_surface = nearest_surface(wx, fx_all, f_surface)
+    w_rho = hydrostatic_density(w_surface - wx @ -down, p) if nw else np.zeros(0)
     return Particles(
         x=np.concatenate([fx_all, wx]),
         v=np.concatenate([np.concatenate(fv)[keep], np.zeros((nw, 3))]),
@@ -248,7 +257,16 @@ def build(case, p: SphParameters) -> Particles:
         wall=np.concatenate([np.full(nf, -1, dtype=np.int32)] + walls_id),
         motion=motion,
         pore_water=pore_water,
+        surface=np.concatenate([f_surface, w_surface]),
     )
+
+
+def nearest_surface(points: np.ndarray, fluid_x: np.ndarray, fluid_surface: np.ndarray) -> np.ndarray:
+    """The free-surface height of the fluid particle nearest to each of ``points`` (m)."""
+    if len(points) == 0 or len(fluid_x) == 0:
+        return np.full(len(points), fluid_surface.max() if len(fluid_surface) else 0.0)
+    _, nearest = cKDTree(fluid_x).query(points, k=1)
+    return fluid_surface[nearest]
 
 
 def bed_totals(rows: list[tuple[int, int, float, int]]) -> list[tuple[int, float]]:
@@ -325,7 +343,8 @@ def pinned_volumes(x: np.ndarray, pinned: np.ndarray, support: float, dp: float,
 
 def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: SphParameters, case) -> Particles:
     """``parts`` plus SPH particles pinned to DEM spheres (kind 2, body = DEM row), fluid removed
-    where it overlaps them (closer than 0.75 dp). Their density is the fluid's at rest at their depth."""
+    where it overlaps them (closer than 0.75 dp). Their density is the fluid's at rest at their depth
+    below the surface of the water nearest to them."""
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
     n = len(positions)
     keep = np.ones(parts.n, dtype=bool)
@@ -334,7 +353,11 @@ def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: Sp
         keep = ~np.isfinite(dist) | (parts.kind != 0)
     g = np.asarray(p.gravity, dtype=float)
     down = g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, -1.0])
-    surface = max(max(float(np.dot(c, -down)) for c in _corners(b.min, b.max)) for b in case.fluid)
+    fluid = parts.kind == 0
+    if parts.surface is not None:
+        surface = nearest_surface(positions, parts.x[fluid], parts.surface[fluid])
+    else:  # particles built by hand: the highest box's surface
+        surface = np.full(n, max(max(float(np.dot(c, -down)) for c in _corners(b.min, b.max)) for b in case.fluid))
     rho = hydrostatic_density(surface - positions @ -down, p) if n else np.zeros(0)
     return Particles(
         x=np.concatenate([parts.x[keep], positions]), v=np.concatenate([parts.v[keep], np.zeros((n, 3))]),
@@ -342,4 +365,5 @@ def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: Sp
         kind=np.concatenate([parts.kind[keep], np.full(n, 2, dtype=np.int32)]),
         body=np.concatenate([parts.body[keep], np.asarray(rows, dtype=np.int32)]),
         wall=np.concatenate([parts.wall[keep], np.full(n, -1, dtype=np.int32)]), motion=parts.motion,
+        surface=None if parts.surface is None else np.concatenate([parts.surface[keep], surface]),
     )
