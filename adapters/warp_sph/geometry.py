@@ -28,13 +28,13 @@ class Particles:
     kind: np.ndarray
     body: np.ndarray
     wall: np.ndarray  #: index of the [[walls]] entry a wall particle belongs to, -1 for fluid
+    #: per particle, the height (m, along -gravity) of the free surface over the open water
+    #: (porosity 1) it starts in (its box's, stacked) or, for walls and a bed's water, nearest to it
+    surface: np.ndarray
     motion: list[list[list[float]]] = field(default_factory=list)  #: velocity history per body
     #: per [[fluid]] box with porosity < 1: (box index, fluid particles kept, particles its porosity
     #: asks, bed = index of its porosity among the case's distinct porosities < 1)
     pore_water: list[tuple[int, int, float, int]] = field(default_factory=list)
-    #: per particle, the height (m, along -gravity) of the free surface over the open water
-    #: (porosity 1) it starts in (its box's, stacked) or, for walls and a bed's water, nearest to it
-    surface: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -341,7 +341,7 @@ def pinned_volumes(x: np.ndarray, pinned: np.ndarray, support: float, dp: float,
     return np.minimum(1.0 / total, dp**3)
 
 
-def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: SphParameters, case) -> Particles:
+def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: SphParameters) -> Particles:
     """``parts`` plus SPH particles pinned to DEM spheres (kind 2, body = DEM row), fluid removed
     where it overlaps them (closer than 0.75 dp). Their density is the fluid's at rest at their depth
     below the surface of the water nearest to them."""
@@ -354,10 +354,7 @@ def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: Sp
     g = np.asarray(p.gravity, dtype=float)
     down = g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, -1.0])
     fluid = parts.kind == 0
-    if parts.surface is not None:
-        surface = nearest_surface(positions, parts.x[fluid], parts.surface[fluid])
-    else:  # particles built by hand: the highest box's surface
-        surface = np.full(n, max(max(float(np.dot(c, -down)) for c in _corners(b.min, b.max)) for b in case.fluid))
+    surface = nearest_surface(positions, parts.x[fluid], parts.surface[fluid])
     rho = hydrostatic_density(surface - positions @ -down, p) if n else np.zeros(0)
     return Particles(
         x=np.concatenate([parts.x[keep], positions]), v=np.concatenate([parts.v[keep], np.zeros((n, 3))]),
@@ -365,5 +362,5 @@ def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: Sp
         kind=np.concatenate([parts.kind[keep], np.full(n, 2, dtype=np.int32)]),
         body=np.concatenate([parts.body[keep], np.asarray(rows, dtype=np.int32)]),
         wall=np.concatenate([parts.wall[keep], np.full(n, -1, dtype=np.int32)]), motion=parts.motion,
-        surface=None if parts.surface is None else np.concatenate([parts.surface[keep], surface]),
+        surface=np.concatenate([parts.surface[keep], surface]),
     )

@@ -47,7 +47,7 @@ class SphSolver:
         self.sync_every = sph.sync_every
         parts = particles if particles is not None else build(case, p)
         if pinned is not None:
-            parts = with_pinned(parts, pinned[0], pinned[1], p, case)
+            parts = with_pinned(parts, pinned[0], pinned[1], p)
         self.n = parts.n
         self.n_fluid = int(np.sum(parts.kind == FLUID))
         self.motion_rows = parts.motion

@@ -52,7 +52,7 @@ def test_walls_and_pinned_particles_take_the_level_of_the_water_beside_them(tmp_
         np.testing.assert_allclose(parts.rho[sel], hydrostatic_density(surface - up[sel], p), rtol=1e-6)
     # a sphere in the low pool: its pinned particle takes that pool's density
     sphere = np.array([[1.5, 0.25, 0.2]])
-    pinned = with_pinned(parts, sphere, np.array([0]), p, case)
+    pinned = with_pinned(parts, sphere, np.array([0]), p)
     assert pinned.kind[-1] == 2
     assert pinned.rho[-1] == np.float64(hydrostatic_density(np.array([0.4 - 0.2]), p)[0])
     assert pinned.rho[-1] < hydrostatic_density(np.array([1.0 - 0.2]), p)[0] - 1.0  # not the high pool's

@@ -114,7 +114,7 @@ def counts(paths: dict[str, Path]) -> str:
         parts = build_sph(case, p)
         dem = build_particles(case.dem, case.dem.engine)
         if model == "impermeable":
-            parts = with_pinned(parts, dem.position, np.arange(dem.n), p, case)
+            parts = with_pinned(parts, dem.position, np.arange(dem.n), p)
         kinds = np.bincount(parts.kind, minlength=3)
         lines.append(f"{path.name}: {kinds[0]} fluid + {kinds[1]} wall + {kinds[2]} pinned SPH particles, "
                      f"{dem.n} DEM spheres in {len(dem.stones)} stones")
