@@ -26,7 +26,15 @@ def liggghts_available() -> bool:
     return shutil.which("liggghts") is not None and ctypes.util.find_library("liggghts") is not None
 
 
+def _expected_seconds(item) -> float:
+    mark = item.get_closest_marker("slow")
+    return float(mark.kwargs.get("seconds", 60.0)) if mark else 0.0
+
+
 def pytest_collection_modifyitems(config, items):
+    # The longest tests first (stable otherwise): with `-n 2` the two workers then share them and
+    # the short ones fill the gaps, instead of one worker ending on a long test alone.
+    items.sort(key=_expected_seconds, reverse=True)
     if liggghts_available():
         return
     skip = pytest.mark.skip(reason="Debian's LIGGGHTS is not installed (make test installs it)")

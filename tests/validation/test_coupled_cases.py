@@ -6,9 +6,13 @@ import pytest
 from sphdem.validation.cases import (coupled_buoyancy, coupled_engines, coupled_ergun, coupled_fluidisation,
                                      coupled_impermeable, coupled_settling)
 
-CASES = [coupled_settling.CASE, coupled_ergun.CASE, coupled_fluidisation.CASE, coupled_buoyancy.CASE,
-         coupled_impermeable.CASE,
-         pytest.param(coupled_engines.CASE, marks=pytest.mark.liggghts)]
+# slow(seconds=...): measured on 2 vCPUs (stop 17); the suite starts the longest first (tests/conftest.py)
+CASES = [pytest.param(coupled_settling.CASE, marks=pytest.mark.slow(seconds=257)),
+         pytest.param(coupled_ergun.CASE, marks=pytest.mark.slow(seconds=46)),
+         pytest.param(coupled_fluidisation.CASE, marks=pytest.mark.slow(seconds=346)),
+         pytest.param(coupled_buoyancy.CASE, marks=pytest.mark.slow(seconds=353)),
+         pytest.param(coupled_impermeable.CASE, marks=pytest.mark.slow(seconds=144)),
+         pytest.param(coupled_engines.CASE, marks=[pytest.mark.liggghts, pytest.mark.slow(seconds=185)])]
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)

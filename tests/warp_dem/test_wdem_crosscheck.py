@@ -34,13 +34,16 @@ def test_incline_with_the_total_cap_follows_the_rigid_body_solution(tmp_path):
 
 
 @pytest.mark.liggghts
-@pytest.mark.parametrize("name", ["dem_impact", "dem_incline", "dem_settling", "dem_collapse"])
+@pytest.mark.parametrize("name", ["dem_impact", "dem_incline",
+                                  pytest.param("dem_settling", marks=pytest.mark.slow(seconds=94)),
+                                  pytest.param("dem_collapse", marks=pytest.mark.slow(seconds=120))])
 def test_shipped_cross_check_against_liggghts(name, tmp_path):
     rep = run_case(name, None, "cpu", tmp_path, quick=True, quiet=True)
     assert rep.metrics and not failed(rep), failed(rep)
 
 
 @pytest.mark.liggghts
+@pytest.mark.slow(seconds=40)
 def test_stone_engines_agree_and_the_bonded_representation_is_measured(tmp_path):
     rep = run_case("dem_stone", None, "cpu", tmp_path, quiet=True)
     by_name = {m.name: m for m in rep.metrics}

@@ -6,6 +6,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from sphdem.output import load_checkpoint
 from sphdem.output.frames import read_frame
@@ -47,6 +48,7 @@ def sphdem(*args):
     return [sys.executable, "-m", "sphdem", *args]
 
 
+@pytest.mark.slow(seconds=91)
 def test_killed_run_resumes_to_the_same_result(tmp_path):
     # the skin variant re-sorts only now and then: its checkpoint must carry the cells' positions
     for integrator, skin in (("symplectic", 0.0), ("verlet", 0.0), ("symplectic", 0.1)):
