@@ -9,8 +9,9 @@ import warp as wp
 from .cells import Grid, cell_coord, cell_fraction, row_range, separation
 from .constants import FLUID, PINNED, WALL, SphConstants
 from .laws import (KernelConstants, artificial_viscosity_acceleration, continuity_rate, continuity_rate_volume,
-                   diffusion_fourtakas, diffusion_molteni, kernel_gradient_factor, laminar_viscosity_acceleration,
-                   monaghan_mu, pressure_acceleration, pressure_acceleration_volume)
+                   corrected_gradient, diffusion_fourtakas, diffusion_molteni, gradient_moment,
+                   kernel_gradient_factor, laminar_viscosity_acceleration, monaghan_mu, pressure_acceleration,
+                   pressure_acceleration_difference, pressure_acceleration_volume)
 
 wp.set_module_options({"enable_backward": False})
 
@@ -19,7 +20,7 @@ _CACHE = {}
 
 def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool,
                        porous: bool = False, porous_pressure: str = "volume", own_mass: bool = False,
-                       pinned_from_fluid_only: bool = False):
+                       pinned_from_fluid_only: bool = False, pinned_gradient: bool = False):
     """The interaction kernel for one combination of options (built once, then cached).
 
     ``porous``: the density carried is the superficial eps rho (volume-averaged SPH); the
@@ -36,16 +37,21 @@ def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: b
     viscous acceleration sums its fluid neighbours only; walls and other spheres reach its sphere through
     the DEM's contacts instead (its continuity still sums every neighbour, and fluid particles are pushed
     by pinned ones as before).
+    ``pinned_gradient`` ([coupling].pinned_pressure = "gradient"): a pinned particle's pressure
+    acceleration is :func:`laws.pressure_acceleration_difference`, -(1/rho_a) sum V_b (p_b - p_a) grad W,
+    times the inverse of its kernel's moment matrix (:func:`laws.corrected_gradient`), so its sphere gets
+    -V grad p, exact for a linearly varying pressure, and not the absolute pressure times the truncation
+    of its kernel sum (fluid particles keep their form).
     """
     key = (periodic, reach, diffusion, artificial, laminar, porous, porous and porous_pressure == "volume",
-           own_mass, pinned_from_fluid_only)
+           own_mass, pinned_from_fluid_only, pinned_gradient)
     if key not in _CACHE:
         _CACHE[key] = _build(*key)
     return _CACHE[key]
 
 
 def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool,
-           volume: bool, own_mass: bool, pinned_from_fluid_only: bool):
+           volume: bool, own_mass: bool, pinned_from_fluid_only: bool, pinned_gradient: bool):
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
 
@@ -77,6 +83,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
         inv_rho_a = 1.0 / rho_a  # the volume form's 1/rho_a and p_a/rho_a
         Q_a = P_a * rho_a
         mu_max = float(0.0)
+        moment = wp.mat33(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # sum V_b (x_b - x_a) (x) grad W (pinned)
         cc = cell_coord(g, xa)
         f = cell_fraction(g, xa, cc)
         for dz in range(-wp.static(reach), wp.static(reach) + 1):
@@ -110,7 +117,11 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                             if wp.static(pinned_from_fluid_only):
                                 pushes = pushes and (ka != PINNED or b4[3] > 0.0)  # b4[3] > 0: b is fluid
                             if pushes:
-                                if wp.static(volume):
+                                if wp.static(pinned_gradient) and ka == PINNED:
+                                    acc_p += pressure_acceleration_difference(m, Q_a, w4[3] * rho_b, inv_rho_a,
+                                                                              1.0 / rho_b, F, d)
+                                    moment += gradient_moment(m / rho_b, F, d)
+                                elif wp.static(volume):
                                     acc_p += pressure_acceleration_volume(m, Q_a, w4[3] * rho_b, inv_rho_a,
                                                                           inv_rho_b, F, d)
                                 else:
@@ -135,6 +146,9 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                             drho_a += eps_a * diffusion_fourtakas(c.delta_hs_c0, V_b, ri_a, ri_b,
                                                                                   F, c.rho0, c.gamma, c.inv_c0_2,
                                                                                   c.gravity, d)
+        if wp.static(pinned_gradient):
+            if ka == PINNED:
+                acc_p = corrected_gradient(moment, acc_p)
         acc_a += eps_a * acc_p
         if wp.static(porous):
             if restart != 0:

@@ -78,6 +78,36 @@ def pressure_acceleration_volume(m_b: float, Q_a: float, Q_b: float, inv_rho_a: 
 
 
 @wp.func
+def pressure_acceleration_difference(m_b: float, Q_a: float, Q_b: float, inv_rho_a: float, inv_rho_b: float,
+                                     F: float, r_ab: wp.vec3):
+    """Pressure-difference term -m_b (p_b - p_a)/(rho_a rho_b) grad_a W = -(1/rho_a) <grad p>_a, m/s^2 (Q = p/rho).
+
+    Zeroth-order consistent: a uniform pressure gives nothing however the neighbours are laid
+    out, so a particle next to a wall lattice or in a disordered bed feels the pressure's
+    gradient only, not the absolute pressure times the kernel's truncation. Not antisymmetric in
+    a, b: used for particles whose force goes to a DEM sphere (pinned particles), never for the fluid.
+    """
+    return (-m_b * (Q_b * inv_rho_a - Q_a * inv_rho_b) * F) * r_ab
+
+
+@wp.func
+def gradient_moment(V_b: float, F: float, r_ab: wp.vec3):
+    """One neighbour's share V_b (x_b - x_a) (x) grad_a W of the kernel's first moment (dimensionless;
+    V_b in m^3). Summed over a full support of evenly laid neighbours it is the identity."""
+    return wp.outer(-r_ab, (V_b * F) * r_ab)
+
+
+@wp.func
+def corrected_gradient(moment: wp.mat33, gradient: wp.vec3):
+    """The gradient estimate sum V_b (f_b - f_a) grad W (any units) made exact for linear fields:
+    M^-T times it, M = sum V_b (x_b - x_a) (x) grad W (Bonet & Lok 1999). Where M is near singular
+    (a particle with neighbours on one side only: a line or a plane of them) it is returned as it is."""
+    if wp.abs(wp.determinant(moment)) < 1.0e-3:
+        return gradient
+    return wp.inverse(wp.transpose(moment)) * gradient
+
+
+@wp.func
 def laminar_viscosity_acceleration(m_b: float, nu: float, rho_a: float, rho_b: float, F: float, r2: float,
                                    eta2: float, v_ab: wp.vec3):
     """Laminar viscosity (Lo & Shao 2002): m_b 4 nu (r_ab . grad W) / ((rho_a + rho_b)(r^2 + eta^2)) v_ab.

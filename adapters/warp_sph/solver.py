@@ -107,9 +107,10 @@ class SphSolver:
         self.porous = porous
         form = case.coupling.porous_pressure if case.coupling is not None else "volume"
         fluid_only = pinned is not None and case.coupling.pinned_force_from == "fluid"
+        gradient = pinned is not None and case.coupling.pinned_pressure == "gradient"
         self.kernel = interaction_kernel(any(self.periodic), reach, sph.density_diffusion,
                                          sph.artificial_viscosity > 0, p.nu > 0, porous, form, mass is not None,
-                                         fluid_only)
+                                         fluid_only, gradient)
         self._no_mass = wp.zeros(1, dtype=float, device=d)  # the kernel's mass argument when it reads none
         self.coupling = None
         self.motion = self._motion(parts.motion)

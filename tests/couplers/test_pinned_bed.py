@@ -7,6 +7,7 @@ bed's surface (at least one support inside) gets rho g V_dem upward; with the fl
 rho0 dp^3 ("fluid", the seed's) the same term counts the bed (dp / (dp/2))^3 = 8 times.
 With [coupling].pinned_force_from = "fluid" only fluid particles push pinned ones: the interior
 spheres get nothing and the bed's wetted surface takes the whole bed's buoyancy.
+With [coupling].pinned_pressure = "gradient" each sphere gets -V grad p, at the bed's surface too.
 """
 from pathlib import Path
 
@@ -54,17 +55,19 @@ support = 0.05
 default_model = "impermeable"
 pinned_mass = "{mass}"
 pinned_force_from = "{force_from}"
+pinned_pressure = "{pressure}"
 freeze_dem = true
 [run]
 end_time = 0.001
 """
 
 
-def first_step_forces(tmp_path: Path, mass: str, force_from: str = "all") -> tuple[np.ndarray, float]:
+def first_step_forces(tmp_path: Path, mass: str, force_from: str = "all",
+                      pressure: str = "symmetric") -> tuple[np.ndarray, float]:
     """Vertical force / buoyancy at the first step: of each sphere at least one SPH support inside
     the bed, and of the whole bed."""
-    case = loads(CASE.format(mass=mass, force_from=force_from), str(tmp_path / "bed.toml"))
-    sim = CoupledSimulation(case, "cpu", tmp_path / f"{mass}_{force_from}")
+    case = loads(CASE.format(mass=mass, force_from=force_from, pressure=pressure), str(tmp_path / "bed.toml"))
+    sim = CoupledSimulation(case, "cpu", tmp_path / f"{mass}_{force_from}_{pressure}")
     try:
         sim.advance(case.sph.dt)
         c = sim.coupler
@@ -93,3 +96,10 @@ def test_pinned_particles_pushed_by_the_fluid_alone_put_the_buoyancy_on_the_wett
     ratio, whole = first_step_forces(tmp_path, "volume", force_from="fluid")
     assert np.all(ratio == 0.0)  # no fluid particle within a support of them
     assert whole == pytest.approx(1.0, abs=0.03)  # measured 1.003 (1.222 with "all")
+
+
+def test_pinned_particles_with_the_pressure_gradient_give_every_sphere_its_buoyancy(tmp_path: Path):
+    ratio, whole = first_step_forces(tmp_path, "volume", pressure="gradient")
+    print("gradient: interior", ratio.mean(), ratio.min(), ratio.max(), "whole", whole)
+    assert ratio.mean() == pytest.approx(1.0, abs=0.02)
+    assert whole == pytest.approx(1.0, abs=0.03)  # 1.222 with the symmetric form

@@ -46,6 +46,25 @@ def eval_pressure_forms(m: float, rho_a: float, rho_b: float, p_a: float, p_b: f
     rate[1] = laws.continuity_rate_volume(m, rho_a, 1.0 / rho_b, F, vr)
 
 
+@wp.kernel
+def eval_pinned_gradient(k: laws.KernelConstants, x: wp.array(dtype=wp.vec3), m: wp.array(dtype=float),
+                         rho: wp.array(dtype=float), p: wp.array(dtype=float), out: wp.array(dtype=wp.vec3)):
+    # particle 0 against all others: the symmetric sum, the difference sum, and the corrected one
+    sym = wp.vec3(0.0, 0.0, 0.0)
+    dif = wp.vec3(0.0, 0.0, 0.0)
+    moment = wp.mat33(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for j in range(1, x.shape[0]):
+        d = x[0] - x[j]
+        F = laws.kernel_gradient_factor(k, wp.length(d))
+        sym += laws.pressure_acceleration(m[j], p[0] / (rho[0] * rho[0]), p[j] / (rho[j] * rho[j]), F, d)
+        dif += laws.pressure_acceleration_difference(m[j], p[0] / rho[0], p[j] / rho[j], 1.0 / rho[0],
+                                                     1.0 / rho[j], F, d)
+        moment += laws.gradient_moment(m[j] / rho[j], F, d)
+    out[0] = sym
+    out[1] = dif
+    out[2] = laws.corrected_gradient(moment, dif)
+
+
 def kernel_on(device, h, r):
     r_w = wp.array(np.asarray(r, dtype=np.float32), device=device)
     w = wp.zeros(len(r), dtype=float, device=device)
@@ -159,3 +178,33 @@ def test_piecewise_linear_velocity(device):
     out = wp.zeros(4, dtype=wp.vec3, device=device)
     wp.launch(eval_motion, dim=4, inputs=[table, t], outputs=[out], device=device)
     assert np.allclose(out.numpy(), [[0, 0, 0], [1.0, 0, -0.5], [2.0, 2.0, -0.5], [2.0, 4.0, 0]], atol=1e-6)
+
+
+def test_pinned_pressure_gradient_is_exact_for_hydrostatics_in_a_disordered_neighbourhood(device):
+    """[coupling].pinned_pressure = "gradient": the pressure acceleration of a particle among jittered
+    neighbours of mixed volumes, half of them on a wall lattice below it, in p = p0 + rho g (z_top - z)
+    with p0 = 1 bar: the corrected difference form gives -grad p / rho = +g exactly; the symmetric form
+    carries p0 times the truncation of the kernel sum."""
+    rng = np.random.default_rng(3)
+    dp, h, rho0, g, p0 = 0.02, 0.06, 1000.0, 9.81, 1.0e5
+    ax = np.arange(-4, 5) * dp
+    lattice = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+    lattice = lattice[np.linalg.norm(lattice, axis=1) < h + dp]
+    upper = lattice[lattice[:, 2] > 0] + rng.normal(0.0, 0.2 * dp, (np.sum(lattice[:, 2] > 0), 3))
+    lower = lattice[lattice[:, 2] <= 0]  # the wall lattice, undisturbed (the particle itself among it at 0)
+    x = np.vstack([[0.0, 0.0, 0.0], upper, lower[np.linalg.norm(lower, axis=1) > 0]])
+    vol = np.full(len(x), dp**3)
+    vol[1:len(upper) + 1] *= rng.uniform(0.5, 1.5, len(upper))  # a bed's volumes, not the lattice's
+    rho = rho0 * (1.0 + rng.uniform(0.0, 0.01, len(x)))
+    p = p0 + rho0 * g * (1.0 - x[:, 2])
+    out = wp.zeros(3, dtype=wp.vec3, device=device)
+    wp.launch(eval_pinned_gradient, dim=1,
+              inputs=[laws.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
+                      wp.array((rho * vol).astype(np.float32), device=device),
+                      wp.array(rho.astype(np.float32), device=device), wp.array(p.astype(np.float32), device=device)],
+              outputs=[out], device=device)
+    sym, dif, cor = out.numpy().astype(float)
+    exact = np.array([0.0, 0.0, rho0 * g / rho[0]])
+    assert np.allclose(cor, exact, atol=2e-3 * g)  # float32 sums of 1e5 Pa differences
+    assert np.linalg.norm(dif - exact) > 0.02 * g  # uncorrected: the moments' first-order error (2.9 %)
+    assert np.linalg.norm(sym - exact) > 10.0 * g  # the absolute 1 bar over an uneven neighbourhood
