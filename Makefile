@@ -20,7 +20,7 @@ dambreak: setup
 
 # The test suite (CPU only; CI runs exactly this).
 test: setup
-	.venv/bin/python -m pytest -n 2 -q
+	.venv/bin/python -m pytest -n 2 --maxschedchunk 1 -q
 
 validate: setup
 	.venv/bin/sphdem validate --quick

@@ -32,8 +32,9 @@ def _expected_seconds(item) -> float:
 
 
 def pytest_collection_modifyitems(config, items):
-    # The longest tests first (stable otherwise): with `-n 2` the two workers then share them and
-    # the short ones fill the gaps, instead of one worker ending on a long test alone.
+    # The longest tests first (stable otherwise): with `-n 2 --maxschedchunk 1` (make test) each worker
+    # takes the next one as it finishes, the short ones fill the gaps at the end, and neither ends on a
+    # long test alone (xdist's default hands each worker a chunk of 23 consecutive tests at first).
     items.sort(key=_expected_seconds, reverse=True)
     if liggghts_available():
         return
