@@ -53,7 +53,9 @@ class Coupling:
         "fluid's m_b (p_a/rho_a^2 + p_b/rho_b^2) grad W (the seed's; where the neighbours are not laid out evenly, "
         "on a wall or in a disordered bed, it adds the absolute pressure times the truncation of the kernel sum); "
         "gradient = -(1/rho_a) L_a sum V_b (p_b - p_a) grad W with the kernel-gradient correction L_a, so each "
-        "sphere gets -V grad p of the pressure around it, exact for a hydrostatic field (docs/coupling.md)")
+        "sphere gets -V grad p of the pressure around it, exact for a hydrostatic field; it passes the pinned "
+        "particles' pressure noise to the spheres, and the coarse overflow case stops at 0.58 s with it "
+        "(docs/coupling.md)")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
         "computed once per exchange and held, the pressure share is summed over its steps; impermeable groups need 1 "

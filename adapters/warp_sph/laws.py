@@ -100,9 +100,11 @@ def gradient_moment(V_b: float, F: float, r_ab: wp.vec3):
 @wp.func
 def corrected_gradient(moment: wp.mat33, gradient: wp.vec3):
     """The gradient estimate sum V_b (f_b - f_a) grad W (any units) made exact for linear fields:
-    M^-T times it, M = sum V_b (x_b - x_a) (x) grad W (Bonet & Lok 1999). Where M is near singular
-    (a particle with neighbours on one side only: a line or a plane of them) it is returned as it is."""
-    if wp.abs(wp.determinant(moment)) < 1.0e-3:
+    M^-T times it, M = sum V_b (x_b - x_a) (x) grad W (Bonet & Lok 1999). Where det M < 1/4 (few
+    neighbours, or all on one side: M's eigenvalues, about 1 in a full support, fall towards 0 and its
+    inverse would multiply the pressure's noise, by at most about 6 times above the limit) it is
+    returned uncorrected."""
+    if wp.determinant(moment) < 0.25:
         return gradient
     return wp.inverse(wp.transpose(moment)) * gradient
 
