@@ -118,9 +118,10 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                 pushes = pushes and (ka != PINNED or b4[3] > 0.0)  # b4[3] > 0: b is fluid
                             if pushes:
                                 if wp.static(pinned_gradient) and ka == PINNED:
+                                    inv_b = 1.0 / rho_b  # one quotient for both sums
                                     acc_p += pressure_acceleration_difference(m, Q_a, w4[3] * rho_b, inv_rho_a,
-                                                                              1.0 / rho_b, F, d)
-                                    moment += gradient_moment(m / rho_b, F, d)
+                                                                              inv_b, F, d)
+                                    moment += gradient_moment(m * inv_b, F, d)
                                 elif wp.static(volume):
                                     acc_p += pressure_acceleration_volume(m, Q_a, w4[3] * rho_b, inv_rho_a,
                                                                           inv_rho_b, F, d)
