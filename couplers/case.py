@@ -58,8 +58,8 @@ class Coupling:
         "(docs/coupling.md)")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
-        "computed once per exchange and held, the pressure share is summed over its steps; impermeable groups need 1 "
-        "(unless freeze_dem)", check=positive)
+        "computed once per exchange and held, the pressure share is summed over its steps; with impermeable groups "
+        "the spheres may be held at most dp / c0 (unless freeze_dem)", check=positive)
     cuda_graph: bool = key(True, doc="on CUDA, record the SPH steps of one exchange interval (coupler kernels "
                            "included) once as a CUDA graph and replay it (symplectic integrator; fewer launches)")
     default_model: Model = key("permeable", doc="model of body groups not listed in [[coupling.groups]]")
@@ -79,6 +79,31 @@ class Coupling:
             if g.group == group:
                 return g.model
         return self.default_model
+
+
+def pinned_hold_limit(case) -> float:
+    """Longest time (s) the spheres of impermeable groups may be held between exchanges: dp / c0.
+
+    The pinned particles' force is the fluid's pressure answering the spheres' motion, a stiff
+    coupling whose answer crosses one particle spacing in dp / c0; held much longer, the force lags
+    the stones and drives them (measured on the coarse overflow case: docs/coupling.md)."""
+    from sphdem.adapters.warp_sph.parameters import derive
+
+    return case.sph.dp / derive(case).c0
+
+
+def check_pinned_hold(case, pinned: list[str]) -> None:
+    c, dt = case.coupling, case.sph.dt
+    limit = pinned_hold_limit(case)
+    hold = c.sph_steps_per_exchange * dt
+    if hold > limit * (1.0 + 1e-9):
+        n_max = max(1, int(limit / dt * (1.0 + 1e-9)))
+        raise CaseError("coupling.sph_steps_per_exchange",
+                        f"{c.sph_steps_per_exchange} with impermeable group(s) {', '.join(pinned)} holds the spheres "
+                        f"{hold * 1e3:.4g} ms per exchange, longer than dp / c0 = {limit * 1e3:.4g} ms, the time the "
+                        f"fluid's pressure takes to answer their motion across one particle spacing; at most {n_max} "
+                        "here, unless coupling.freeze_dem holds the spheres (held longer, the pinned particles' force "
+                        "lags the stones and drives them: docs/coupling.md)")
 
 
 def check_coupled_case(case) -> None:
@@ -102,13 +127,7 @@ def check_coupled_case(case) -> None:
                             f"{c_bed:.4g} m/s")
     pinned = sorted(g for g in groups if c.model_of(g) == "impermeable")
     if pinned and c.sph_steps_per_exchange > 1 and not c.freeze_dem:
-        # the pinned particles' force answers the spheres' motion through the fluid's pressure, a
-        # stiff coupling: held over more SPH steps it lags the motion and feeds it (docs/coupling.md)
-        raise CaseError("coupling.sph_steps_per_exchange",
-                        f"{c.sph_steps_per_exchange} with impermeable group(s) {', '.join(pinned)}: the impermeable "
-                        "model needs an exchange every SPH step (1), unless coupling.freeze_dem holds the spheres; "
-                        "held longer, its pressure force lags the stones and drives them (coarse overflow case: "
-                        "armour moved 0.093 m at 2 and 0.30 m at 5 against 0.058 m at 1 in 0.6 s)")
+        check_pinned_hold(case, pinned)
     exchange = c.sph_steps_per_exchange * sph.dt
     n_dem = exchange / dem.dt
     if abs(n_dem - round(n_dem)) > 1e-6 * n_dem or round(n_dem) < 1:

@@ -11,7 +11,7 @@ from test_momentum import CASE  # tests are collected as top-level modules
 
 
 def run(tmp_path: Path, device: str, model: str, skin: float, graph: bool):
-    per = 4 if model == "permeable" else 1  # the impermeable model exchanges every step (coupling.case)
+    per = 4 if model == "permeable" else 1  # impermeable: an exchange every step, the plain case
     text = CASE.format(model=model, per=per).replace("[sph]\n", f"[sph]\nsort_skin = {skin}\n", 1)
     text = text.replace("[coupling]\n", f"[coupling]\ncuda_graph = {'true' if graph else 'false'}\n", 1)
     case = loads(text, str(tmp_path / f"g{int(graph)}.toml"))

@@ -103,3 +103,25 @@ def test_pinned_particles_with_the_pressure_gradient_give_every_sphere_its_buoya
     print("gradient: interior", ratio.mean(), ratio.min(), ratio.max(), "whole", whole)
     assert ratio.mean() == pytest.approx(1.0, abs=0.02)
     assert whole == pytest.approx(1.0, abs=0.03)  # 1.222 with the symmetric form
+
+
+def test_pinned_force_held_over_an_exchange_is_the_mean_of_its_steps(tmp_path: Path):
+    # sph_steps_per_exchange = 4 (allowed up to dp / c0): the spheres get the mean of the 4 steps'
+    # pinned forces; frozen spheres leave the fluid's evolution the same as with an exchange per step
+    text = CASE.format(mass="volume", force_from="all", pressure="symmetric").replace("end_time = 0.001", "end_time = 0.0008")
+    forces = {}
+    for per in (1, 4):
+        case = loads(text.replace("freeze_dem = true\n", f"freeze_dem = true\nsph_steps_per_exchange = {per}\n"),
+                     str(tmp_path / f"bed{per}.toml"))
+        sim = CoupledSimulation(case, "cpu", tmp_path / f"per{per}")
+        try:
+            steps = []
+            for _ in range(4 // per):
+                sim.advance(sim.time + per * case.sph.dt)
+                steps.append(sim.coupler.fpin.numpy()[: sim.coupler.n_dem].astype(float))
+            forces[per] = np.mean(steps, axis=0)
+        finally:
+            sim.close()
+    scale = np.abs(forces[1]).max()
+    assert scale > 0
+    assert np.abs(forces[4] - forces[1]).max() < 1e-4 * scale  # measured 1.4e-7
