@@ -27,6 +27,8 @@ class DemEngine(abc.ABC):
 
     #: engine name as written in the case file
     name: str = ""
+    #: True if step_begin returns before the steps are done (overlap is worth it)
+    runs_concurrently: bool = False
 
     #: id of each row, int64, shape (n,)
     ids: np.ndarray
@@ -95,10 +97,6 @@ class DemEngine(abc.ABC):
     def step_end(self) -> None:
         """Wait until the steps started by :meth:`step_begin` are done."""
 
-    @property
-    def runs_concurrently(self) -> bool:
-        """True if step_begin returns before the steps are done (overlap is worth it)."""
-        return False
 
     @abc.abstractmethod
     def frame_fields(self) -> dict[str, np.ndarray]:
@@ -130,10 +128,15 @@ ENGINES = {
 }
 
 
+def engine_class(name: str) -> type[DemEngine]:
+    """The class of the engine ``name`` (a key of ENGINES)."""
+    module, cls = ENGINES[name].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
 def make_engine(name: str, case, device: str, work_dir: Path) -> DemEngine:
     """Build the engine ``name`` for ``case`` (a :class:`sphdem.case.Case`) on ``device``."""
-    module, cls = ENGINES[name].split(":")
-    return getattr(importlib.import_module(module), cls)(case, device, work_dir)
+    return engine_class(name)(case, device, work_dir)
 
 
 class NullDem(DemEngine):

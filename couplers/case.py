@@ -92,18 +92,29 @@ def pinned_hold_limit(case) -> float:
     return case.sph.dp / derive(case).c0
 
 
+def overlaps(case) -> bool:
+    """Whether the DEM engine steps while the next SPH step runs ([coupling].overlap)."""
+    from sphdem.adapters.dem_engine import engine_class
+
+    c = case.coupling
+    return c.overlap == "on" or (c.overlap == "auto" and engine_class(case.dem.engine).runs_concurrently)
+
+
 def check_pinned_hold(case, pinned: list[str]) -> None:
     c, dt = case.coupling, case.sph.dt
     limit = pinned_hold_limit(case)
-    hold = c.sph_steps_per_exchange * dt
+    # with overlap the SPH steps see the spheres one exchange late: they lag by two exchanges
+    lags = 2 if overlaps(case) else 1
+    hold = lags * c.sph_steps_per_exchange * dt
     if hold > limit * (1.0 + 1e-9):
-        n_max = max(1, int(limit / dt * (1.0 + 1e-9)))
+        n_max = max(1, int(limit / (lags * dt) * (1.0 + 1e-9)))
+        late = " (twice the exchange interval: with coupling.overlap on the SPH side sees them one exchange late)"
         raise CaseError("coupling.sph_steps_per_exchange",
                         f"{c.sph_steps_per_exchange} with impermeable group(s) {', '.join(pinned)} holds the spheres "
-                        f"{hold * 1e3:.4g} ms per exchange, longer than dp / c0 = {limit * 1e3:.4g} ms, the time the "
-                        f"fluid's pressure takes to answer their motion across one particle spacing; at most {n_max} "
-                        "here, unless coupling.freeze_dem holds the spheres (held longer, the pinned particles' force "
-                        "lags the stones and drives them: docs/coupling.md)")
+                        f"{hold * 1e3:.4g} ms{late if lags == 2 else ''}, longer than dp / c0 = {limit * 1e3:.4g} ms, "
+                        "the time the fluid's pressure takes to answer their motion across one particle spacing; at "
+                        f"most {n_max} here, unless coupling.freeze_dem holds the spheres (held longer, the pinned "
+                        "particles' force lags the stones and drives them: docs/coupling.md)")
 
 
 def check_coupled_case(case) -> None:

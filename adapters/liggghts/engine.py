@@ -54,6 +54,7 @@ class LiggghtsDem(DemEngine):
     """LIGGGHTS in child process(es); every array in id order (row i = id ``ids[i]``)."""
 
     name = "liggghts"
+    runs_concurrently = True  # LIGGGHTS steps in its own processes while the caller works
 
     def __init__(self, case, device: str, work_dir):
         import warp as wp
@@ -260,9 +261,6 @@ class LiggghtsDem(DemEngine):
         self.step_begin(n)
         self.step_end()
 
-    @property
-    def runs_concurrently(self) -> bool:
-        return True  # LIGGGHTS steps in its own processes while the caller works
 
     def step_begin(self, n: int = 1) -> None:
         """Post ``n`` steps and return at once; :meth:`step_end` waits for them.

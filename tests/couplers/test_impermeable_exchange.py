@@ -40,3 +40,12 @@ def test_impermeable_groups_accept_holds_up_to_dp_over_c0_and_held_spheres(tmp_p
     held = _text("impermeable", 4 * n_max).replace("[coupling]\n", "[coupling]\nfreeze_dem = true\n", 1)
     assert loads(held, str(tmp_path / "b.toml")).coupling.freeze_dem
     assert loads(_text("permeable", 4 * n_max), str(tmp_path / "p.toml")).coupling.sph_steps_per_exchange == 4 * n_max
+
+
+def test_with_overlap_the_spheres_lag_two_exchanges_so_half_the_interval_is_allowed(tmp_path: Path):
+    n_max = _longest_hold(tmp_path)
+    overlapped = lambda per: _text("impermeable", per).replace('overlap = "off"', 'overlap = "on"')  # noqa: E731
+    half = n_max // 2
+    assert loads(overlapped(half), str(tmp_path / "h.toml")).coupling.sph_steps_per_exchange == half
+    with pytest.raises(CaseError, match=f"one exchange late.*at most {half} here"):
+        loads(overlapped(half + 1), str(tmp_path / "o.toml"))
