@@ -97,7 +97,6 @@ class DemEngine(abc.ABC):
     def step_end(self) -> None:
         """Wait until the steps started by :meth:`step_begin` are done."""
 
-
     @abc.abstractmethod
     def frame_fields(self) -> dict[str, np.ndarray]:
         """Per-particle host arrays for output frames (at least position, velocity, radius, id, group)."""

@@ -74,6 +74,11 @@ class Coupling:
                              "number density its porosity needs; time then restarts at 0", unit="s",
                              check=non_negative)
 
+    def overlaps(self, runs_concurrently: bool) -> bool:
+        """Whether the DEM engine steps while the next SPH step runs, for an engine that does or
+        does not run in its own processes (``DemEngine.runs_concurrently``)."""
+        return self.overlap == "on" or (self.overlap == "auto" and runs_concurrently)
+
     def model_of(self, group: str) -> str:
         for g in self.groups:
             if g.group == group:
@@ -92,19 +97,13 @@ def pinned_hold_limit(case) -> float:
     return case.sph.dp / derive(case).c0
 
 
-def overlaps(case) -> bool:
-    """Whether the DEM engine steps while the next SPH step runs ([coupling].overlap)."""
+def check_pinned_hold(case, pinned: list[str]) -> None:
     from sphdem.adapters.dem_engine import engine_class
 
-    c = case.coupling
-    return c.overlap == "on" or (c.overlap == "auto" and engine_class(case.dem.engine).runs_concurrently)
-
-
-def check_pinned_hold(case, pinned: list[str]) -> None:
     c, dt = case.coupling, case.sph.dt
     limit = pinned_hold_limit(case)
     # with overlap the SPH steps see the spheres one exchange late: they lag by two exchanges
-    lags = 2 if overlaps(case) else 1
+    lags = 2 if c.overlaps(engine_class(case.dem.engine).runs_concurrently) else 1
     hold = lags * c.sph_steps_per_exchange * dt
     if hold > limit * (1.0 + 1e-9):
         n_max = max(1, int(limit / (lags * dt) * (1.0 + 1e-9)))

@@ -68,7 +68,7 @@ class Coupler:
         self.steps_per_exchange = c.sph_steps_per_exchange
         self.dem_steps = int(round(c.sph_steps_per_exchange * case.sph.dt / dem.dt))
         self.frozen = c.freeze_dem
-        self.overlap = (c.overlap == "on") or (c.overlap == "auto" and dem.runs_concurrently)
+        self.overlap = c.overlaps(dem.runs_concurrently)
         periodic = sph.periodic
         lo, hi = case.domain.min, case.domain.max
         for k, axis in enumerate("xyz"):

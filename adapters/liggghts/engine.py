@@ -261,7 +261,6 @@ class LiggghtsDem(DemEngine):
         self.step_begin(n)
         self.step_end()
 
-
     def step_begin(self, n: int = 1) -> None:
         """Post ``n`` steps and return at once; :meth:`step_end` waits for them.
 
