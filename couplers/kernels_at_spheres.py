@@ -69,7 +69,7 @@ def _build_drag(drag: str):
     tsuji = drag == "tsuji"
     di_felice = drag == "di_felice"
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def fluid_at_dem(part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float),
                      dvel: wp.array(dtype=wp.vec3), drad: wp.array(dtype=float), dvol: wp.array(dtype=float),
                      dmodel: wp.array(dtype=wp.int32), eps_p: wp.array(dtype=float), mu: float,

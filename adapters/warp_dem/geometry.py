@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})
+
 f64 = wp.float64
 
 #: feature kinds returned by closest_point_triangle

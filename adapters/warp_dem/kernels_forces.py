@@ -14,6 +14,8 @@ from .constants import FLAT_COS, WALL_SLOTS
 from .geometry import EDGE, FACE, VERTEX, closest_point_triangle, has_edge
 from .laws import bond_force, contact_force, lever_arm, pair_params
 
+wp.set_module_options({"enable_backward": False})
+
 f64 = wp.float64
 
 

@@ -11,6 +11,8 @@ import warp as wp
 
 from .rigid import omega_from_angmom, quat_to_matrix, richardson
 
+wp.set_module_options({"enable_backward": False})
+
 f64 = wp.float64
 
 

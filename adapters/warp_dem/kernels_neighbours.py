@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import warp as wp
 
+# forward only, cell loops not unrolled: the pair search's 27 unrolled copies of its cell walk, with
+# their adjoints, took 64 s to compile on the CPU (20 s without the adjoints)
+wp.set_module_options({"enable_backward": False, "max_unroll": 1})
+
 f64 = wp.float64
 
 

@@ -24,6 +24,8 @@ import math
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})
+
 f64 = wp.float64
 
 

@@ -55,7 +55,7 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def interact(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
                  offsets: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
                  ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float),

@@ -9,6 +9,8 @@ import warp as wp
 
 from sphdem.adapters.warp_dem import geometry, laws, rigid
 
+wp.set_module_options({"enable_backward": False})
+
 f64 = wp.float64
 
 
