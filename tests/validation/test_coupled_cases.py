@@ -7,7 +7,7 @@ from sphdem.validation.cases import (coupled_buoyancy, coupled_engines, coupled_
                                      coupled_impermeable, coupled_settling)
 
 # slow(seconds=...): measured on 2 vCPUs (stop 17); the suite starts the longest first (tests/conftest.py)
-CASES = [pytest.param(coupled_settling.CASE, marks=pytest.mark.slow(seconds=257)),
+CASES = [pytest.param(coupled_settling.CASE, marks=pytest.mark.slow(seconds=200)),
          pytest.param(coupled_ergun.CASE, marks=pytest.mark.slow(seconds=46)),
          pytest.param(coupled_fluidisation.CASE, marks=pytest.mark.slow(seconds=346)),
          pytest.param(coupled_buoyancy.CASE, marks=pytest.mark.slow(seconds=353)),
