@@ -10,7 +10,7 @@ from sphdem.validation.cases import (coupled_buoyancy, coupled_engines, coupled_
 CASES = [pytest.param(coupled_settling.CASE, marks=pytest.mark.slow(seconds=200)),
          pytest.param(coupled_ergun.CASE, marks=pytest.mark.slow(seconds=46)),
          pytest.param(coupled_fluidisation.CASE, marks=pytest.mark.slow(seconds=346)),
-         pytest.param(coupled_buoyancy.CASE, marks=pytest.mark.slow(seconds=353)),
+         pytest.param(coupled_buoyancy.CASE, marks=pytest.mark.slow(seconds=300)),
          pytest.param(coupled_impermeable.CASE, marks=pytest.mark.slow(seconds=144)),
          pytest.param(coupled_engines.CASE, marks=[pytest.mark.liggghts, pytest.mark.slow(seconds=185)])]
 

@@ -3,8 +3,8 @@ rho_f g sum V within 2%, and the water stays at rest (rms speed below 2% of sqrt
 
 The water laid inside the bed needs time to find its rest (the bed's pore water rearranges, and
 draws in the water its whole-particle tiling missed). The full case relaxes 0.5 s and holds the
-2% tolerance (CPU: force -1.13%, rms speed 0.34%); the quick CI run relaxes 0.3 s and states 4%
-(+1.25%, 1.03%).
+2% tolerance (CPU: force -1.13%, rms speed 0.34%); the quick CI run relaxes 0.2 s and states 4%
+(+1.26%, 0.57%; with 0.3 s +1.25%, 1.03%).
 """
 from __future__ import annotations
 
