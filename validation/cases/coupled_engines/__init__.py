@@ -1,5 +1,6 @@
-"""LIGGGHTS and Warp DEM under the same coupled cases (item 5): settling, packed bed and submerged
-bed give the same numbers within 2% on either engine, the case files differing in [dem].engine only."""
+"""LIGGGHTS and Warp DEM under the same coupled cases (item 5): settling, packed bed, free bed
+fluidising (full set only) and submerged bed (full set only) give the same numbers within 2% on
+either engine, the case files differing in [dem].engine only."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,6 +14,8 @@ from ...runs import run, series, variant
 from ..coupled_buoyancy import HERE as BUOYANCY
 from ..coupled_ergun import VELOCITIES, measure
 from ..coupled_ergun import HERE as ERGUN
+from ..coupled_fluidisation import HERE as FLUIDISATION
+from ..coupled_fluidisation import LIFTING, fluidise
 from ..coupled_settling import HERE as SETTLING
 
 ENGINES = ("warp_dem", "liggghts")
@@ -37,6 +40,13 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
         got = {engine: measure(ergun, device, work, U, engine)["U"] for engine in ENGINES}
         res.metrics.append(Metric(f"packed bed U at target {U:g} m/s, LIGGGHTS vs Warp DEM", got["liggghts"],
                                   got["warp_dem"], 0.02, "m/s", source="engine agreement"))
+    if not quick:  # free bed: the minimum fluidisation velocity and the rise of the lifted bed
+        fl = {engine: fluidise(variant(load(FLUIDISATION / "case.toml"), dem={"engine": engine}), device,
+                               work / f"fluidisation_{engine}") for engine in ENGINES}
+        res.metrics.append(Metric("free bed U_mf, LIGGGHTS vs Warp DEM", fl["liggghts"]["u_mf"],
+                                  fl["warp_dem"]["u_mf"], 0.02, "m/s", source="engine agreement"))
+        res.metrics.append(Metric(f"free bed rise at {LIFTING:g} W, LIGGGHTS vs Warp DEM", fl["liggghts"]["lift"]["rise"],
+                                  fl["warp_dem"]["lift"]["rise"], 0.02, "m", source="engine agreement"))
     if not quick:  # submerged bed: the fluid force on the resting bed
         bed = variant(load(BUOYANCY / "case.toml"), run={"end_time": 0.5}, coupling={"settle_time": 0.5})
         force = {}

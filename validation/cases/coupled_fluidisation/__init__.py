@@ -87,8 +87,9 @@ def run_once(case, device: str, work: Path, R: float, weight: float, m_fluid: fl
             "rise": z1 - z0, "t": end}
 
 
-def run_case(quick: bool, device: str, work: Path) -> CaseResult:
-    case = load(HERE / "case.toml")
+def fluidise(case, device: str, work: Path) -> dict:
+    """The resting and lifting runs of `case`: measured and Ergun's U_mf (m/s), the runs, the lift's
+    acceleration (m/s^2)."""
     work = Path(work)
     d = 2 * case.dem.spheres[0].radius
     mu, rho = case.physics.viscosity, case.physics.density
@@ -102,20 +103,26 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
     (R0, U0), (R1, U1) = [(r["R"], r["U"]) for r in rest]
     u_mf = U0 + (1.0 - R0) * (U1 - U0) / (R1 - R0)
     a = (LIFTING - 1.0) * weight / (m_bed + m_fluid)
+    return {"u_mf": u_mf, "u_mf_ergun": u_mf_ergun, "rest": rest, "lift": lift, "a": a, "d": d}
+
+
+def run_case(quick: bool, device: str, work: Path) -> CaseResult:
+    f = fluidise(load(HERE / "case.toml"), device, work)
+    rest, lift, d = f["rest"], f["lift"], f["d"]
     res = CaseResult()
     res.metrics += [
         # 10 %: the 2 mm coupling kernel smears the porosity over a support at each end of the bed
-        Metric("minimum fluidisation velocity U_mf", u_mf, u_mf_ergun, 0.10, "m/s",
+        Metric("minimum fluidisation velocity U_mf", f["u_mf"], f["u_mf_ergun"], 0.10, "m/s",
                source=f"Ergun (1952) at porosity {POROSITY:.3f}, driving rho_f f H / L at M_f f = W"),
         Metric(f"bed rise at {RESTING[-1]:g} W (stays on the floor)", abs(rest[-1]["rise"]), 0.05 * d, 0.0, "m",
                relative=False, kind="max", source="below U_mf the floor carries the rest of the weight"),
-        Metric(f"bed rise at {LIFTING:g} W after {lift['t']:g} s", lift["rise"], 0.5 * a * lift["t"] ** 2, 0.10, "m",
+        Metric(f"bed rise at {LIFTING:g} W after {lift['t']:g} s", lift["rise"], 0.5 * f["a"] * lift["t"] ** 2, 0.10, "m",
                source="momentum balance of bed + fluid: (R - 1) W t^2 / (2 (M_bed + M_f))"),
     ]
     for r in rest + [lift]:
         res.notes.append(f"R = {r['R']:g} W: superficial velocity {r['U']:.5f} m/s (spread {r['U_spread']:.5f}), "
                          f"bed rise {r['rise'] * 1e3:+.4f} mm")
-    res.notes.append(f"Ergun U_mf of this column at porosity {POROSITY:.3f}: {u_mf_ergun:.5f} m/s; "
+    res.notes.append(f"Ergun U_mf of this column at porosity {POROSITY:.3f}: {f['u_mf_ergun']:.5f} m/s; "
                      f"the reference's gravity-driven ErgunTest bed (porosity 0.451) fluidises near 0.0145 m/s")
     return res
 
