@@ -40,14 +40,14 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
         got = {engine: measure(ergun, device, work, U, engine)["U"] for engine in ENGINES}
         res.metrics.append(Metric(f"packed bed U at target {U:g} m/s, LIGGGHTS vs Warp DEM", got["liggghts"],
                                   got["warp_dem"], 0.02, "m/s", source="engine agreement"))
-    if not quick:  # free bed: the minimum fluidisation velocity and the rise of the lifted bed
+    if not quick:  # the full set only. Free bed: the minimum fluidisation velocity and the lifted bed's rise
         fl = {engine: fluidise(variant(load(FLUIDISATION / "case.toml"), dem={"engine": engine}), device,
                                work / f"fluidisation_{engine}") for engine in ENGINES}
         res.metrics.append(Metric("free bed U_mf, LIGGGHTS vs Warp DEM", fl["liggghts"]["u_mf"],
                                   fl["warp_dem"]["u_mf"], 0.02, "m/s", source="engine agreement"))
         res.metrics.append(Metric(f"free bed rise at {LIFTING:g} W, LIGGGHTS vs Warp DEM", fl["liggghts"]["lift"]["rise"],
                                   fl["warp_dem"]["lift"]["rise"], 0.02, "m", source="engine agreement"))
-    if not quick:  # submerged bed: the fluid force on the resting bed
+        # submerged bed: the fluid force on the resting bed
         bed = variant(load(BUOYANCY / "case.toml"), run={"end_time": 0.5}, coupling={"settle_time": 0.5})
         force = {}
         for engine in ENGINES:

@@ -103,12 +103,14 @@ def fluidise(case, device: str, work: Path) -> dict:
     (R0, U0), (R1, U1) = [(r["R"], r["U"]) for r in rest]
     u_mf = U0 + (1.0 - R0) * (U1 - U0) / (R1 - R0)
     a = (LIFTING - 1.0) * weight / (m_bed + m_fluid)
-    return {"u_mf": u_mf, "u_mf_ergun": u_mf_ergun, "rest": rest, "lift": lift, "a": a, "d": d}
+    return {"u_mf": u_mf, "u_mf_ergun": u_mf_ergun, "rest": rest, "lift": lift, "a": a}
 
 
 def run_case(quick: bool, device: str, work: Path) -> CaseResult:
-    f = fluidise(load(HERE / "case.toml"), device, work)
-    rest, lift, d = f["rest"], f["lift"], f["d"]
+    case = load(HERE / "case.toml")
+    d = 2 * case.dem.spheres[0].radius
+    f = fluidise(case, device, work)
+    rest, lift = f["rest"], f["lift"]
     res = CaseResult()
     res.metrics += [
         # 10 %: the 2 mm coupling kernel smears the porosity over a support at each end of the bed
