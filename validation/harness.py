@@ -20,6 +20,7 @@ from sphdem.errors import InputError
 from . import cases as cases_pkg
 from .metrics import CaseResult, ValidationCase
 from .report import write_html
+from .runs import sharing
 
 
 def discover() -> list[ValidationCase]:
@@ -67,6 +68,37 @@ def versions(device: str) -> dict:
     return out
 
 
+def _run_one(case: ValidationCase, quick: bool, device: str, out_dir: Path, log) -> dict:
+    """Run one registered case into out_dir/<name> and return its report entry."""
+    entry = {"name": case.name, "title": case.title}
+    reason = _missing(case.needs)
+    if reason:
+        entry.update(status="not run", reason=reason)
+        log(f"{case.name}: not run ({reason})")
+        return entry
+    work = out_dir / case.name
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    log(f"{case.name}: running ({'quick' if quick else 'full'}) ...")
+    t0 = time.perf_counter()
+    try:
+        result: CaseResult = case.run(quick, device, work)
+        entry.update(status="passed" if result.passed else "failed",
+                     metrics=[m.as_dict() for m in result.metrics],
+                     plots=[{"title": t, "file": str(Path(p).relative_to(out_dir))} for t, p in result.plots],
+                     notes=result.notes)
+    except Exception as e:  # a crash is a failed case, reported, not a crashed report
+        entry.update(status="error", reason=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
+    entry["wall_seconds"] = time.perf_counter() - t0
+    log(f"{case.name}: {entry['status']} ({entry['wall_seconds']:.0f} s)")
+    for m in entry.get("metrics", []):
+        mark = "ok  " if m["passed"] else "FAIL"
+        log(f"  {mark} {m['name']}: {m['value']:.6g} vs {m['reference']:.6g} {m['unit']} "
+            f"(error {m['error']:.3g}, tolerance {m['tolerance']:.3g})")
+    return entry
+
+
 def run_all(quick: bool, device: str, out_dir: Path, only: list[str] | None = None, log=print) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     registered = discover()
@@ -76,35 +108,9 @@ def run_all(quick: bool, device: str, out_dir: Path, only: list[str] | None = No
             raise InputError(f"--case: no validation case named {name!r} (known: {', '.join(names)})")
     selected = [c for c in registered if (not only or c.name in only) and (c.quick or not quick or only)]
     entries = []
-    for case in selected:
-        entry = {"name": case.name, "title": case.title}
-        reason = _missing(case.needs)
-        if reason:
-            entry.update(status="not run", reason=reason)
-            log(f"{case.name}: not run ({reason})")
-            entries.append(entry)
-            continue
-        work = out_dir / case.name
-        if work.exists():
-            shutil.rmtree(work)
-        work.mkdir(parents=True)
-        log(f"{case.name}: running ({'quick' if quick else 'full'}) ...")
-        t0 = time.perf_counter()
-        try:
-            result: CaseResult = case.run(quick, device, work)
-            entry.update(status="passed" if result.passed else "failed",
-                         metrics=[m.as_dict() for m in result.metrics],
-                         plots=[{"title": t, "file": str(Path(p).relative_to(out_dir))} for t, p in result.plots],
-                         notes=result.notes)
-        except Exception as e:  # a crash is a failed case, reported, not a crashed report
-            entry.update(status="error", reason=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
-        entry["wall_seconds"] = time.perf_counter() - t0
-        log(f"{case.name}: {entry['status']} ({entry['wall_seconds']:.0f} s)")
-        for m in entry.get("metrics", []):
-            mark = "ok  " if m["passed"] else "FAIL"
-            log(f"  {mark} {m['name']}: {m['value']:.6g} vs {m['reference']:.6g} {m['unit']} "
-                f"(error {m['error']:.3g}, tolerance {m['tolerance']:.3g})")
-        entries.append(entry)
+    with sharing():  # a run repeated by a later case (coupled_engines) is made once
+        for case in selected:
+            entries.append(_run_one(case, quick, device, out_dir, log))
     report = {"mode": "quick" if quick else "full", "versions": versions(device), "cases": entries,
               "passed": all(e["status"] in ("passed", "not run") for e in entries)}
     (out_dir / "report.json").write_text(json.dumps(report, indent=2, default=float))

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
+import inspect
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +22,54 @@ def variant(case: Case, **sections) -> Case:
     return dataclasses.replace(case, **changes)
 
 
+_shared: list | None = None  # (function, arguments, result) of the runs made while sharing() is on
+
+
+@contextmanager
+def sharing():
+    """Within this block a run repeated with equal arguments returns the first run's result.
+
+    A full `sphdem validate` measures the Warp DEM side of the packed, free and submerged beds in
+    their own cases and again in coupled_engines. The runs are deterministic, so the repeat is the
+    first run; sharing it saves about 8 min of the full set on 2 CPU cores. Arguments are equal
+    when the case's fields, the device and the other parameters are; the work folder is not
+    compared. Outside the block (tests, single calls) every call runs.
+    """
+    global _shared
+    before, _shared = _shared, [] if _shared is None else _shared
+    try:
+        yield
+    finally:
+        _shared = before
+
+
+def shareable(*unshared: str):
+    """Make a measurement reusable under sharing(); `unshared` names the arguments (work folders,
+    run names) that may differ between calls whose results are the same."""
+
+    def wrap(fn):
+        signature = inspect.signature(fn)
+
+        @functools.wraps(fn)
+        def measured(*args, **kwargs):
+            if _shared is None:
+                return fn(*args, **kwargs)
+            bound = signature.bind(*args, **kwargs)
+            bound.apply_defaults()
+            key = {n: v for n, v in bound.arguments.items() if n not in unshared}
+            for f, k, result in _shared:
+                if f is fn and k == key:
+                    return result
+            result = fn(*args, **kwargs)
+            _shared.append((fn, key, result))
+            return result
+
+        return measured
+
+    return wrap
+
+
+@shareable("work_dir", "name")
 def run(case: Case | str | Path, work_dir: Path, device: str, name: str = "run") -> Path:
     """Run ``case`` into work_dir/name quietly and return that folder."""
     if not isinstance(case, Case):

@@ -18,7 +18,7 @@ from scipy.optimize import brentq
 from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
-from ...runs import figure, run, series, variant
+from ...runs import figure, run, series, shareable, variant
 
 HERE = Path(__file__).parent
 VELOCITIES = (0.002, 0.005, 0.01, 0.0145, 0.02)  # m/s
@@ -29,6 +29,7 @@ def ergun(U: float, eps: float, d: float, mu: float, rho: float) -> float:
     return 150 * mu * U * (1 - eps) ** 2 / (eps**3 * d**2) + 1.75 * rho * U**2 * (1 - eps) / (eps**3 * d)
 
 
+@shareable("work")
 def measure(case, device: str, work: Path, U: float, engine: str) -> dict:
     d = 2 * case.dem.spheres[0].radius
     mu, rho = case.physics.viscosity, case.physics.density

@@ -29,7 +29,7 @@ from scipy.optimize import brentq
 from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
-from ...runs import variant
+from ...runs import shareable, variant
 from ..coupled_ergun import ergun
 
 HERE = Path(__file__).parent
@@ -87,6 +87,7 @@ def run_once(case, device: str, work: Path, R: float, weight: float, m_fluid: fl
             "rise": z1 - z0, "t": end}
 
 
+@shareable("work")
 def fluidise(case, device: str, work: Path) -> dict:
     """The resting and lifting runs of `case`: measured and Ergun's U_mf (m/s), the runs, the lift's
     acceleration (m/s^2)."""
