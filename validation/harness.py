@@ -20,7 +20,7 @@ from sphdem.errors import InputError
 from . import cases as cases_pkg
 from .metrics import CaseResult, ValidationCase
 from .report import write_html
-from .runs import sharing
+from . import runs
 
 
 def discover() -> list[ValidationCase]:
@@ -82,12 +82,18 @@ def _run_one(case: ValidationCase, quick: bool, device: str, out_dir: Path, log)
     work.mkdir(parents=True)
     log(f"{case.name}: running ({'quick' if quick else 'full'}) ...")
     t0 = time.perf_counter()
+    before = len(runs.reused)
     try:
         result: CaseResult = case.run(quick, device, work)
+        notes = list(result.notes)
+        if len(runs.reused) > before:
+            shared = runs.reused[before:]
+            notes.append(f"{len(shared)} measurement(s) taken from an earlier case of this report, not run again "
+                         f"({', '.join(sorted(set(shared)))}); the wall time counts only what ran")
         entry.update(status="passed" if result.passed else "failed",
                      metrics=[m.as_dict() for m in result.metrics],
                      plots=[{"title": t, "file": str(Path(p).relative_to(out_dir))} for t, p in result.plots],
-                     notes=result.notes)
+                     notes=notes)
     except Exception as e:  # a crash is a failed case, reported, not a crashed report
         entry.update(status="error", reason=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
     entry["wall_seconds"] = time.perf_counter() - t0
@@ -108,7 +114,7 @@ def run_all(quick: bool, device: str, out_dir: Path, only: list[str] | None = No
             raise InputError(f"--case: no validation case named {name!r} (known: {', '.join(names)})")
     selected = [c for c in registered if (not only or c.name in only) and (c.quick or not quick or only)]
     entries = []
-    with sharing():  # a run repeated by a later case (coupled_engines) is made once
+    with runs.sharing():  # a run repeated by a later case (coupled_engines) is made once
         for case in selected:
             entries.append(_run_one(case, quick, device, out_dir, log))
     report = {"mode": "quick" if quick else "full", "versions": versions(device), "cases": entries,

@@ -23,6 +23,7 @@ def variant(case: Case, **sections) -> Case:
 
 
 _shared: list | None = None  # (function, arguments, result) of the runs made while sharing() is on
+reused: list[str] = []  #: names of the measurements returned from an earlier run, in call order
 
 
 @contextmanager
@@ -59,6 +60,7 @@ def shareable(*unshared: str):
             key = {n: v for n, v in bound.arguments.items() if n not in unshared}
             for f, k, result in _shared:
                 if f is fn and k == key:
+                    reused.append(fn.__qualname__)
                     return result
             result = fn(*args, **kwargs)
             _shared.append((fn, key, result))
