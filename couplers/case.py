@@ -48,14 +48,16 @@ class Coupling:
         "pressure through it, so each sphere at rest gets its buoyancy); fluid = fluid particles only, walls and "
         "other spheres reaching it through the DEM's contacts alone (DualSPHysics' rule for floating bodies "
         "with DEM contacts; a bed then takes the water's push on its wetted surface, docs/coupling.md)")
-    pinned_pressure: Literal["symmetric", "gradient"] = key(
-        "symmetric", doc="pressure term of the pinned particles (the force their spheres get): symmetric = the "
-        "fluid's m_b (p_a/rho_a^2 + p_b/rho_b^2) grad W (the seed's; where the neighbours are not laid out evenly, "
-        "on a wall or in a disordered bed, it adds the absolute pressure times the truncation of the kernel sum); "
-        "gradient = -(1/rho_a) L_a sum V_b (p_b - p_a) grad W with the kernel-gradient correction L_a, so each "
-        "sphere gets -V grad p of the pressure around it, exact for a hydrostatic field; it passes the pinned "
-        "particles' pressure noise to the spheres, and the coarse overflow case stops at 0.58 s with it "
-        "(docs/coupling.md)")
+    pinned_pressure: Literal["relative", "symmetric", "gradient"] = key(
+        "relative", doc="pressure term of the pinned particles (the force their spheres get): relative = the "
+        "fluid's symmetric form with each pressure taken relative to the kernel-weighted mean pressure of the "
+        "particle's neighbours, -sum m_b ((p_a - p_ref)/rho_a^2 + (p_b - p_ref)/rho_b^2) grad W, so a uniform "
+        "pressure gives nothing however the neighbours are laid out (on a wall, in a disordered bed); symmetric = "
+        "the fluid's m_b (p_a/rho_a^2 + p_b/rho_b^2) grad W (the seed's; where the neighbours are not laid out "
+        "evenly it adds the absolute pressure times the truncation of the kernel sum: the impermeable overflow "
+        "mound starts with twice its buoyancy); gradient = -(1/rho_a) L_a sum V_b (p_b - p_a) grad W with the "
+        "kernel-gradient correction L_a, exact for a hydrostatic field, but it passes the pinned particles' "
+        "pressure noise to the spheres and the coarse overflow case stops at 0.58 s with it (docs/coupling.md)")
     sph_steps_per_exchange: int = key(
         1, doc="SPH steps between exchanges with the DEM engine; porosity, drag and the fluid averages are "
         "computed once per exchange and held, the pressure share is summed over its steps; with impermeable groups "

@@ -11,6 +11,7 @@ from .constants import FLUID, PINNED, WALL, SphConstants
 from .laws import (KernelConstants, artificial_viscosity_acceleration, continuity_rate, continuity_rate_volume,
                    corrected_gradient, diffusion_fourtakas, diffusion_molteni, gradient_moment,
                    kernel_gradient_factor, laminar_viscosity_acceleration, monaghan_mu, pressure_acceleration,
+                   shepard_share,
                    pressure_acceleration_difference, pressure_acceleration_volume)
 
 wp.set_module_options({"enable_backward": False})
@@ -20,7 +21,8 @@ _CACHE = {}
 
 def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool,
                        porous: bool = False, porous_pressure: str = "volume", own_mass: bool = False,
-                       pinned_from_fluid_only: bool = False, pinned_gradient: bool = False):
+                       pinned_from_fluid_only: bool = False, pinned_gradient: bool = False,
+                       pinned_relative: bool = False):
     """The interaction kernel for one combination of options (built once, then cached).
 
     ``porous``: the density carried is the superficial eps rho (volume-averaged SPH); the
@@ -42,16 +44,22 @@ def interaction_kernel(periodic: bool, reach: int, diffusion: str, artificial: b
     times the inverse of its kernel's moment matrix (:func:`laws.corrected_gradient`), so its sphere gets
     -V grad p, exact for a linearly varying pressure, and not the absolute pressure times the truncation
     of its kernel sum (fluid particles keep their form).
+    ``pinned_relative`` ([coupling].pinned_pressure = "relative"): a pinned particle's pressure
+    acceleration is the fluid's form with the pressure taken relative to the kernel-weighted mean
+    pressure of its neighbours, p_ref = sum V_b p_b W / sum V_b W (:func:`laws.shepard_share`):
+    a uniform pressure then gives nothing, however the neighbours are laid out, while the particle's
+    own pressure still pushes it out of a compression as in the symmetric form.
     """
     key = (periodic, reach, diffusion, artificial, laminar, porous, porous and porous_pressure == "volume",
-           own_mass, pinned_from_fluid_only, pinned_gradient)
+           own_mass, pinned_from_fluid_only, pinned_gradient, pinned_relative)
     if key not in _CACHE:
         _CACHE[key] = _build(*key)
     return _CACHE[key]
 
 
 def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar: bool, porous: bool,
-           volume: bool, own_mass: bool, pinned_from_fluid_only: bool, pinned_gradient: bool):
+           volume: bool, own_mass: bool, pinned_from_fluid_only: bool, pinned_gradient: bool,
+           pinned_relative: bool):
     molteni = diffusion == "molteni"
     fourtakas = diffusion == "fourtakas"
 
@@ -84,6 +92,11 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
         Q_a = P_a * rho_a
         mu_max = float(0.0)
         moment = wp.mat33(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # sum V_b (x_b - x_a) (x) grad W (pinned)
+        # relative form (pinned): the pressure term per pascal of a uniform pressure, and the sums
+        # sum V_b p_b W, sum V_b W of the neighbours' mean pressure
+        acc_unit = wp.vec3(0.0, 0.0, 0.0)
+        p_sum = float(0.0)
+        w_sum = float(0.0)
         cc = cell_coord(g, xa)
         f = cell_fraction(g, xa, cc)
         for dz in range(-wp.static(reach), wp.static(reach) + 1):
@@ -125,8 +138,22 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                 elif wp.static(volume):
                                     acc_p += pressure_acceleration_volume(m, Q_a, w4[3] * rho_b, inv_rho_a,
                                                                           inv_rho_b, F, d)
+                                    if wp.static(pinned_relative):
+                                        if ka == PINNED:
+                                            acc_unit += pressure_acceleration_volume(m, inv_rho_a, inv_rho_b,
+                                                                                     inv_rho_a, inv_rho_b, F, d)
+                                            share = shepard_share(m / rho_b, w4[3] * rho_b * rho_b, k, r)
+                                            p_sum += share[0]
+                                            w_sum += share[1]
                                 else:
                                     acc_p += pressure_acceleration(m, P_a, w4[3], F, d)
+                                    if wp.static(pinned_relative):
+                                        if ka == PINNED:
+                                            acc_unit += pressure_acceleration(m, inv_rho_a * inv_rho_a,
+                                                                              1.0 / (rho_b * rho_b), F, d)
+                                            share = shepard_share(m / rho_b, w4[3] * rho_b * rho_b, k, r)
+                                            p_sum += share[0]
+                                            w_sum += share[1]
                                 if wp.static(laminar):
                                     acc_a += laminar_viscosity_acceleration(m, c.nu, rho_a, rho_b, F, r2, c.eta2, vab)
                                 mu = monaghan_mu(c.hs, vr, r2, c.eta2)
@@ -150,6 +177,9 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
         if wp.static(pinned_gradient):
             if ka == PINNED:
                 acc_p = corrected_gradient(moment, acc_p)
+        if wp.static(pinned_relative):
+            if ka == PINNED and w_sum > 0.0:
+                acc_p -= (p_sum / w_sum) * acc_unit
         acc_a += eps_a * acc_p
         if wp.static(porous):
             if restart != 0:

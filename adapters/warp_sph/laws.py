@@ -91,6 +91,14 @@ def pressure_acceleration_difference(m_b: float, Q_a: float, Q_b: float, inv_rho
 
 
 @wp.func
+def shepard_share(V_b: float, p_b: float, k: KernelConstants, r: float):
+    """One neighbour's shares (V_b p_b W, V_b W) of the kernel-weighted mean pressure
+    p_ref = sum V_b p_b W / sum V_b W (Pa); V_b in m^3, p_b in Pa, r in m."""
+    w = V_b * kernel_value(k, r)
+    return wp.vec2(w * p_b, w)
+
+
+@wp.func
 def gradient_moment(V_b: float, F: float, r_ab: wp.vec3):
     """One neighbour's share V_b (x_b - x_a) (x) grad_a W of the kernel's first moment (dimensionless;
     V_b in m^3). Summed over a full support of evenly laid neighbours it is the identity."""

@@ -108,9 +108,10 @@ class SphSolver:
         form = case.coupling.porous_pressure if case.coupling is not None else "volume"
         fluid_only = pinned is not None and case.coupling.pinned_force_from == "fluid"
         gradient = pinned is not None and case.coupling.pinned_pressure == "gradient"
+        relative = pinned is not None and case.coupling.pinned_pressure == "relative"
         self.kernel = interaction_kernel(any(self.periodic), reach, sph.density_diffusion,
                                          sph.artificial_viscosity > 0, p.nu > 0, porous, form, mass is not None,
-                                         fluid_only, gradient)
+                                         fluid_only, gradient, relative)
         self._no_mass = wp.zeros(1, dtype=float, device=d)  # the kernel's mass argument when it reads none
         self.coupling = None
         self.motion = self._motion(parts.motion)

@@ -7,7 +7,9 @@ bed's surface (at least one support inside) gets rho g V_dem upward; with the fl
 rho0 dp^3 ("fluid", the seed's) the same term counts the bed (dp / (dp/2))^3 = 8 times.
 With [coupling].pinned_force_from = "fluid" only fluid particles push pinned ones: the interior
 spheres get nothing and the bed's wetted surface takes the whole bed's buoyancy.
-With [coupling].pinned_pressure = "gradient" each sphere gets -V grad p, at the bed's surface too.
+With [coupling].pinned_pressure = "gradient" each sphere gets -V grad p, at the bed's surface too;
+with "relative" (the symmetric form less the neighbours' mean pressure) each interior sphere does,
+more evenly than with the symmetric form.
 """
 from pathlib import Path
 
@@ -103,6 +105,15 @@ def test_pinned_particles_with_the_pressure_gradient_give_every_sphere_its_buoya
     print("gradient: interior", ratio.mean(), ratio.min(), ratio.max(), "whole", whole)
     assert ratio.mean() == pytest.approx(1.0, abs=0.02)
     assert whole == pytest.approx(1.0, abs=0.03)  # 1.222 with the symmetric form
+
+
+def test_pinned_particles_with_the_relative_pressure_give_each_sphere_its_buoyancy(tmp_path: Path):
+    ratio, whole = first_step_forces(tmp_path, "volume", pressure="relative")
+    assert ratio.mean() == pytest.approx(1.0, abs=0.01)  # measured 1.003
+    assert np.all(np.abs(ratio - 1.0) < 0.02)  # measured 0.9999 - 1.0078 (symmetric: 0.942 - 1.077)
+    # the bed's surface, next to the gap where the fluid was removed, still gets too much (measured
+    # 1.117), about half of the symmetric form's excess (1.222)
+    assert abs(whole - 1.0) < 0.15
 
 
 def test_pinned_force_held_over_an_exchange_is_the_mean_of_its_steps(tmp_path: Path):

@@ -49,8 +49,11 @@ def eval_pressure_forms(m: float, rho_a: float, rho_b: float, p_a: float, p_b: f
 @wp.kernel
 def eval_pinned_gradient(k: laws.KernelConstants, x: wp.array(dtype=wp.vec3), m: wp.array(dtype=float),
                          rho: wp.array(dtype=float), p: wp.array(dtype=float), out: wp.array(dtype=wp.vec3)):
-    # particle 0 against all others: the symmetric sum, the difference sum, and the corrected one
+    # particle 0 against all others: the symmetric sum, the difference sum, the corrected one, and the
+    # symmetric sum relative to the neighbours' kernel-weighted mean pressure
     sym = wp.vec3(0.0, 0.0, 0.0)
+    unit = wp.vec3(0.0, 0.0, 0.0)
+    mean = wp.vec2(0.0, 0.0)
     dif = wp.vec3(0.0, 0.0, 0.0)
     moment = wp.mat33(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for j in range(1, x.shape[0]):
@@ -60,9 +63,12 @@ def eval_pinned_gradient(k: laws.KernelConstants, x: wp.array(dtype=wp.vec3), m:
         dif += laws.pressure_acceleration_difference(m[j], p[0] / rho[0], p[j] / rho[j], 1.0 / rho[0],
                                                      1.0 / rho[j], F, d)
         moment += laws.gradient_moment(m[j] / rho[j], F, d)
+        unit += laws.pressure_acceleration(m[j], 1.0 / (rho[0] * rho[0]), 1.0 / (rho[j] * rho[j]), F, d)
+        mean += laws.shepard_share(m[j] / rho[j], p[j], k, wp.length(d))
     out[0] = sym
     out[1] = dif
     out[2] = laws.corrected_gradient(moment, dif)
+    out[3] = sym - (mean[0] / mean[1]) * unit
 
 
 def kernel_on(device, h, r):
@@ -197,14 +203,52 @@ def test_pinned_pressure_gradient_is_exact_for_hydrostatics_in_a_disordered_neig
     vol[1:len(upper) + 1] *= rng.uniform(0.5, 1.5, len(upper))  # a bed's volumes, not the lattice's
     rho = rho0 * (1.0 + rng.uniform(0.0, 0.01, len(x)))
     p = p0 + rho0 * g * (1.0 - x[:, 2])
-    out = wp.zeros(3, dtype=wp.vec3, device=device)
+    out = wp.zeros(4, dtype=wp.vec3, device=device)
     wp.launch(eval_pinned_gradient, dim=1,
               inputs=[laws.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
                       wp.array((rho * vol).astype(np.float32), device=device),
                       wp.array(rho.astype(np.float32), device=device), wp.array(p.astype(np.float32), device=device)],
               outputs=[out], device=device)
-    sym, dif, cor = out.numpy().astype(float)
+    sym, dif, cor, _ = out.numpy().astype(float)
     exact = np.array([0.0, 0.0, rho0 * g / rho[0]])
     assert np.allclose(cor, exact, atol=2e-3 * g)  # float32 sums of 1e5 Pa differences
     assert np.linalg.norm(dif - exact) > 0.02 * g  # uncorrected: the moments' first-order error (2.9 %)
     assert np.linalg.norm(sym - exact) > 10.0 * g  # the absolute 1 bar over an uneven neighbourhood
+
+
+def pinned_forms(device, x, vol, rho, p, h):
+    out = wp.zeros(4, dtype=wp.vec3, device=device)
+    wp.launch(eval_pinned_gradient, dim=1,
+              inputs=[laws.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
+                      wp.array((rho * vol).astype(np.float32), device=device),
+                      wp.array(rho.astype(np.float32), device=device), wp.array(p.astype(np.float32), device=device)],
+              outputs=[out], device=device)
+    return out.numpy().astype(float)
+
+
+def test_relative_pinned_pressure_ignores_a_uniform_pressure_and_keeps_the_own_pressure_push(device):
+    """[coupling].pinned_pressure = "relative" on a particle with a bed of mixed volumes above it and a
+    wall lattice below: a uniform 1 bar gives nothing (the symmetric form: the bar times the kernel
+    sum's truncation); hydrostatics gives +g within the form's first-order error; and a particle whose
+    own pressure exceeds its neighbours' is pushed as hard as by the symmetric form."""
+    rng = np.random.default_rng(3)
+    dp, h, rho0, g, p0 = 0.02, 0.06, 1000.0, 9.81, 1.0e5
+    ax = np.arange(-4, 5) * dp
+    lattice = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+    lattice = lattice[(np.linalg.norm(lattice, axis=1) < h + dp) & (np.linalg.norm(lattice, axis=1) > 0)]
+    up = lattice[:, 2] > 0
+    lattice[up] += rng.normal(0.0, 0.2 * dp, (np.sum(up), 3))
+    x = np.vstack([[0.0, 0.0, 0.0], lattice])
+    vol = np.full(len(x), dp**3)
+    vol[1:][up] *= rng.uniform(0.5, 1.5, np.sum(up))
+    rho = np.full(len(x), rho0)
+    uniform = pinned_forms(device, x, vol, rho, np.full(len(x), p0), h)
+    assert np.linalg.norm(uniform[0]) > 10.0 * g  # symmetric
+    assert np.linalg.norm(uniform[3]) < 1e-3 * g  # relative
+    hydro = pinned_forms(device, x, vol, rho, p0 + rho0 * g * (1.0 - x[:, 2]), h)[3]
+    print("relative, hydrostatic:", hydro / g)
+    assert hydro[2] == pytest.approx(g, rel=0.05) and np.linalg.norm(hydro[:2]) < 0.05 * g  # measured 1.018 g, 0.022 g
+    own = np.full(len(x), p0)
+    own[0] += 1.0e4  # its own pressure 0.1 bar above its neighbours'
+    raised = pinned_forms(device, x, vol, rho, own, h)
+    assert np.allclose(raised[3] - uniform[3], raised[0] - uniform[0], rtol=1e-3, atol=1e-3 * g)
