@@ -138,22 +138,19 @@ def _build(periodic: bool, reach: int, diffusion: str, artificial: bool, laminar
                                 elif wp.static(volume):
                                     acc_p += pressure_acceleration_volume(m, Q_a, w4[3] * rho_b, inv_rho_a,
                                                                           inv_rho_b, F, d)
-                                    if wp.static(pinned_relative):
-                                        if ka == PINNED:
-                                            acc_unit += pressure_acceleration_volume(m, inv_rho_a, inv_rho_b,
-                                                                                     inv_rho_a, inv_rho_b, F, d)
-                                            share = shepard_share(m / rho_b, w4[3] * rho_b * rho_b, k, r)
-                                            p_sum += share[0]
-                                            w_sum += share[1]
                                 else:
                                     acc_p += pressure_acceleration(m, P_a, w4[3], F, d)
-                                    if wp.static(pinned_relative):
-                                        if ka == PINNED:
+                                if wp.static(pinned_relative):
+                                    if ka == PINNED:
+                                        share = shepard_share(m / rho_b, w4[3] * rho_b * rho_b, k, r)
+                                        p_sum += share[0]
+                                        w_sum += share[1]
+                                        if wp.static(volume):
+                                            acc_unit += pressure_acceleration_volume(m, inv_rho_a, inv_rho_b,
+                                                                                     inv_rho_a, inv_rho_b, F, d)
+                                        else:
                                             acc_unit += pressure_acceleration(m, inv_rho_a * inv_rho_a,
                                                                               1.0 / (rho_b * rho_b), F, d)
-                                            share = shepard_share(m / rho_b, w4[3] * rho_b * rho_b, k, r)
-                                            p_sum += share[0]
-                                            w_sum += share[1]
                                 if wp.static(laminar):
                                     acc_a += laminar_viscosity_acceleration(m, c.nu, rho_a, rho_b, F, r2, c.eta2, vab)
                                 mu = monaghan_mu(c.hs, vr, r2, c.eta2)
