@@ -1,4 +1,5 @@
-"""Total momentum of fluid + spheres changes only by gravity (no walls), to round-off."""
+"""Total momentum of fluid + spheres changes only by gravity (no walls), to round-off; impermeable
+spheres get the seed's share of the push the fluid takes back."""
 from pathlib import Path
 
 import numpy as np
@@ -74,5 +75,32 @@ def test_permeable_coupling_conserves_momentum(tmp_path: Path, per: int):
         balance = (p_f + p_d) - (p_f0 + p_d0) - total_mass * np.array(case.physics.gravity) * sim.time
         scale = np.abs(p_f).sum() + np.abs(p_d).sum() + total_mass * 9.81 * sim.time
         assert np.all(np.abs(balance) < 1e-5 * scale), (balance, scale)
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("form", ["symmetric", "relative"])
+def test_impermeable_spheres_get_the_seeds_share_of_the_push_the_fluid_takes_back(tmp_path: Path, form: str):
+    # F = rho V_dem f_ff (the seed's rule) hands a sphere V_dem / (m / rho0) of what its pinned
+    # particle pushes the fluid with: here spheres dp apart, m = rho0 dp^3, so 0.5236 of it. The
+    # relative term departs from the pair's antisymmetry only by p_ref times the kernel sum's
+    # truncation, which a full periodic neighbourhood does not have.
+    text = CASE.format(model="impermeable", per=1).replace(
+        "[coupling]\n", f'[coupling]\npinned_pressure = "{form}"\npinned_mass = "fluid"\n', 1)
+    case = loads(text, str(tmp_path / "m.toml"))
+    sim = CoupledSimulation(case, "cpu", tmp_path)
+    try:
+        dem = build_particles(case.dem, "warp_dem")
+        p_f0, p_d0, _ = momenta(sim, dem.mass)
+        n_fluid = sim.solver.n_fluid
+        sim.advance(0.005)
+        p_f, p_d, _ = momenta(sim, dem.mass)
+        g = np.array(case.physics.gravity)
+        to_spheres = p_d - p_d0 - dem.mass.sum() * g * sim.time
+        to_fluid = p_f - p_f0 - sim.solver.params.mass * n_fluid * g * sim.time
+        share = (4.0 / 3.0 * np.pi * dem.radius**3).mean() / case.sph.dp**3
+        assert np.linalg.norm(to_spheres) > 1e-5  # the spheres, launched at 5 cm/s, were slowed down
+        assert np.linalg.norm(to_spheres + share * to_fluid) < 0.02 * np.linalg.norm(to_spheres), \
+            (to_spheres, -share * to_fluid)
     finally:
         sim.close()
