@@ -21,8 +21,7 @@ for m in $RUNS; do
   sed -i "s/^end_time = .*/end_time = $END/" "$f"
   l=$(left); echo "== $m to $END s, $l s left"; [ "$l" -gt 30 ] || break
   s=$(date +%s)
-  timeout $(( l - 20 )) $PY -c 'import sys; from sphdem.cli import main; sys.exit(main())' \
-    run "$f" --device "$DEV" --out "out/$m" --force > "$m.log" 2>&1
+  timeout $(( l - 20 )) $PY -m sphdem run "$f" --device "$DEV" --out "out/$m" --force > "$m.log" 2>&1
   echo "rc $? wall $(( $(date +%s) - s )) s"; tail -n 3 "$m.log"
 done
 # A run cut short still leaves its flushed frames: the report reads what is there.

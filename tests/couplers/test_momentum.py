@@ -91,13 +91,12 @@ def test_impermeable_spheres_get_the_seeds_share_of_the_push_the_fluid_takes_bac
     sim = CoupledSimulation(case, "cpu", tmp_path)
     try:
         dem = build_particles(case.dem, "warp_dem")
-        p_f0, p_d0, _ = momenta(sim, dem.mass)
-        n_fluid = sim.solver.n_fluid
+        p_f0, p_d0, total_mass = momenta(sim, dem.mass)
         sim.advance(0.005)
         p_f, p_d, _ = momenta(sim, dem.mass)
         g = np.array(case.physics.gravity)
         to_spheres = p_d - p_d0 - dem.mass.sum() * g * sim.time
-        to_fluid = p_f - p_f0 - sim.solver.params.mass * n_fluid * g * sim.time
+        to_fluid = p_f - p_f0 - (total_mass - dem.mass.sum()) * g * sim.time
         share = (4.0 / 3.0 * np.pi * dem.radius**3).mean() / case.sph.dp**3
         assert np.linalg.norm(to_spheres) > 1e-5  # the spheres, launched at 5 cm/s, were slowed down
         assert np.linalg.norm(to_spheres + share * to_fluid) < 0.02 * np.linalg.norm(to_spheres), \
