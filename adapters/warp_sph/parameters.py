@@ -101,6 +101,14 @@ def derive(case) -> SphParameters:
         if length < 3.0 * support * (1 - 1e-9):
             raise CaseError("domain.periodic", f"the {axis} extent {length:g} m must be at least three kernel "
                             f"supports ({3.0 * support:g} m) to be periodic")
+        # The lattices that fill the extent meet their own images across the seam: off a whole
+        # number of dp the seam holds a gap (or an overlap), a defect that seeds noise into a
+        # flow that is otherwise the same along the axis (the dam break's front moved 0.6 %).
+        cells = length / sph.dp
+        if abs(cells - round(cells)) > 1e-3:
+            raise CaseError("domain.periodic", f"the {axis} extent {length:g} m is {cells:.3f} dp; a periodic "
+                            f"extent must be a whole number of dp, or particles meet their images across the "
+                            f"seam {cells - round(cells):+.3f} dp off the lattice spacing")
     return SphParameters(
         dp=sph.dp, support=support, rho0=phys.density, mass=phys.density * sph.dp**3, nu=nu,
         gravity=tuple(phys.gravity), max_velocity=vmax, c0=c0, gamma=sph.eos_gamma,

@@ -38,6 +38,8 @@ CASES = [
     (("[run]\nend_time = 0.1", ""), "run", "section required"),
     (("min = [0.0, 0.0, 0.0]\nmax = [1.0, 0.5, 1.0]", "min = [0.0, 0.0, 0.0]\nmax = [1.0, 0.5, 1.0]\nperiodic = [\"w\"]"),
      "domain.periodic[0]", "unknown choice 'w'"),
+    (("max = [1.0, 0.5, 1.0]", "max = [1.0, 0.52, 1.0]\nperiodic = [\"y\"]"), "domain.periodic",
+     "must be a whole number of dp"),
 ]
 
 

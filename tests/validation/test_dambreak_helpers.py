@@ -28,15 +28,21 @@ def test_a_front_running_ahead_is_set_back_by_its_lead():
     assert db.front_error(T, 1.03 * Z)[0] == pytest.approx(0.03)
 
 
-def test_coarse_resolutions_widen_the_periodic_slice_to_three_supports():
+@pytest.mark.parametrize("n", [6, 12, 24, 48])
+def test_every_resolution_has_ten_particles_across_the_periodic_slice(n):
     base = load(db.HERE / "case.toml")
-    fine = db.at_resolution(base, 12)
-    assert fine.domain.max == base.domain.max and fine.sph.dp == pytest.approx(db.A / 12)
-    coarse = db.at_resolution(base, 6)
-    width = coarse.domain.max[1] - coarse.domain.min[1]
-    assert width >= 3 * coarse.sph.support and width / coarse.sph.dp == pytest.approx(round(width / coarse.sph.dp))
-    assert coarse.fluid[0].max[1] == coarse.walls[0].max[1] == coarse.domain.max[1]
-    assert coarse.fluid[0].max[0] == base.fluid[0].max[0] and coarse.fluid[0].max[2] == base.fluid[0].max[2]
+    case = db.at_resolution(base, n)
+    lo, hi = case.domain.min[1], case.domain.max[1]
+    assert case.sph.dp == pytest.approx(db.A / n)
+    assert (hi - lo) / case.sph.dp == pytest.approx(10.0) and hi - lo >= 3 * case.sph.support
+    assert case.fluid[0].max[1] == case.walls[0].max[1] == hi
+    assert case.fluid[0].max[0] == base.fluid[0].max[0] and case.fluid[0].max[2] == base.fluid[0].max[2]
+    assert lo < case.probes[0].point[1] < hi
+
+
+def test_the_case_file_is_the_a_over_12_run():
+    base = load(db.HERE / "case.toml")
+    assert db.at_resolution(base, 12) == base
 
 
 def test_solution_change_is_the_mean_relative_gap_between_two_fronts():

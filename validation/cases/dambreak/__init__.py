@@ -73,21 +73,29 @@ def clock_shift(T: np.ndarray, Z: np.ndarray) -> tuple[float, float]:
 
 
 def at_resolution(base, n: int):
-    """The case at dp = a/n. The tank is a periodic slice across y; where three kernel supports
-    no longer fit in it (coarser than a/12), the slice widens to a whole number of dp. The flow is
-    uniform across y, so the width changes the cost, not the front."""
+    """The case at dp = a/n, its periodic slice across y ``across(case)`` particles wide.
+
+    The slice is a whole number of dp at every resolution, so every row of particles across it
+    moves alike and the width does not matter (at a/24, 9 and 10 dp give the same front). The
+    0.043 m slice of earlier versions was 9.03 dp at a/12 and 18.06 at a/24: its seam held a gap
+    that seeded noise across y and moved the front by 0.6 % (mean, a/24)."""
     case = variant(base, sph={"dp": A / n})
     lo, hi = case.domain.min[1], case.domain.max[1]
-    need = 3.0 * case.sph.support * (1 + 1e-9)
-    if hi - lo >= need:
-        return case
-    top = lo + case.sph.dp * math.ceil(need / case.sph.dp + 1)
+    top = lo + case.sph.dp * across(case)
 
-    def widen(box):
+    def fit(box):
         return dataclasses.replace(box, max=(box.max[0], top, box.max[2])) if box.max and box.max[1] == hi else box
 
     return variant(case, domain={"max": (case.domain.max[0], top, case.domain.max[2])},
-                   fluid=[widen(b) for b in case.fluid], walls=[widen(w) for w in case.walls])
+                   fluid=[fit(b) for b in case.fluid], walls=[fit(w) for w in case.walls],
+                   probes=[dataclasses.replace(p, point=(p.point[0], 0.5 * (lo + top), p.point[2]))
+                           for p in case.probes])
+
+
+def across(case) -> int:
+    """Particles across the periodic slice: the three kernel supports that the solver asks of a
+    periodic extent, and one dp more (10 at a support of 3 dp)."""
+    return math.ceil(3.0 * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
 
 
 def solution_change(coarse: tuple[np.ndarray, np.ndarray], fine: tuple[np.ndarray, np.ndarray]) -> float:
