@@ -9,7 +9,7 @@ from sphdem.validation.cases import dambreak, hydrostatic
 
 
 @pytest.mark.parametrize("case", [pytest.param(hydrostatic.CASE, marks=pytest.mark.slow(seconds=116)),
-                                  pytest.param(dambreak.CASE, marks=pytest.mark.slow(seconds=130))],
+                                  pytest.param(dambreak.CASE, marks=pytest.mark.slow(seconds=140))],
                          ids=lambda c: c.name)
 def test_quick_validation_case(case, tmp_path):
     result = case.run(True, "cpu", tmp_path)

@@ -6,7 +6,7 @@ at a set T (their table's footnote). The checked comparison therefore sets the s
 by the same convention, at the station Z = 1.44 (T = 1.19 in these n^2 = 2 data), and compares
 the front from there to T = 3: that measures how fast the surge runs, which the clock's origin
 cannot hide. The raw comparison (both clocks starting at the release) is reported beside it:
-this WCSPH scheme runs ahead of the data by 7-17 % (a/6 to a/32), more at finer dp, as other
+this WCSPH scheme runs ahead of the data by 7-18.5 % (a/6 to a/48), more at finer dp, as other
 particle codes do (docs/validation.md).
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ T_MAX = 3.0  # the issue's range, T <= 3
 # Each dp halving must shrink the front error; the error is held to the tolerance at the
 # resolutions in "checked" (the coarser ones show the convergence).
 QUICK = {"resolutions": (6, 12), "checked": (12,), "tolerance": 0.07}  # CI: 2 CPU cores, ~2 min
-FULL = {"resolutions": (12, 24, 48), "checked": (24, 48), "tolerance": 0.05}  # the issue's target, GPU
+FULL = {"resolutions": (12, 24, 48), "checked": (24, 48), "tolerance": 0.05}  # the target; GPU, or ~2 h of CPU
 
 
 @cache  # read once: every resolution compares against it three times
