@@ -12,6 +12,8 @@ import numpy as np
 
 from sphdem.errors import CaseError
 
+PERIODIC_SUPPORTS = 3.0  #: the least extent of a periodic axis, in kernel supports
+
 
 @dataclass(frozen=True)
 class SphParameters:
@@ -98,9 +100,9 @@ def derive(case) -> SphParameters:
     for axis in case.domain.periodic:
         k = "xyz".index(axis)
         length = case.domain.max[k] - case.domain.min[k]
-        if length < 3.0 * support * (1 - 1e-9):
+        if length < PERIODIC_SUPPORTS * support * (1 - 1e-9):
             raise CaseError("domain.periodic", f"the {axis} extent {length:g} m must be at least three kernel "
-                            f"supports ({3.0 * support:g} m) to be periodic")
+                            f"supports ({PERIODIC_SUPPORTS * support:g} m) to be periodic")
         # The lattices that fill the extent meet their own images across the seam: off a whole
         # number of dp the seam holds a gap (or an overlap), a defect that seeds noise into a
         # flow that is otherwise the same along the axis (the dam break's front moved 0.6 %).

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sphdem.adapters.warp_sph.parameters import PERIODIC_SUPPORTS
 from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
@@ -95,7 +96,7 @@ def at_resolution(base, n: int):
 def across(case) -> int:
     """Particles across the periodic slice: the three kernel supports that the solver asks of a
     periodic extent, and one dp more (10 at a support of 3 dp)."""
-    return math.ceil(3.0 * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
+    return math.ceil(PERIODIC_SUPPORTS * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
 
 
 def solution_change(coarse: tuple[np.ndarray, np.ndarray], fine: tuple[np.ndarray, np.ndarray]) -> float:
