@@ -1,13 +1,29 @@
 """``[coupling]``: how the SPH fluid and the DEM spheres exchange porosity, velocity and forces."""
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from typing import Literal
 
 from sphdem.errors import CaseError
 from sphdem.schema import in_range, key, non_negative, positive
 
+from .drag import known_drag_law
+
 Model = Literal["permeable", "impermeable", "none"]
+
+
+class CouplingModel(enum.IntEnum):
+    """The coupling model of a DEM sphere, as the coupler's arrays hold it."""
+
+    NONE = 0  #: no fluid forces
+    PERMEABLE = 1  #: porosity, drag and pressure force (the seed's 4-2)
+    IMPERMEABLE = 2  #: an SPH particle pinned on the sphere (the seed's 4-1)
+
+    @classmethod
+    def named(cls, name: str) -> "CouplingModel":
+        """The model called ``name`` in the case file (permeable, impermeable, none)."""
+        return cls[name.upper()]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -25,8 +41,8 @@ class Coupling:
 
     support: float = key(doc="coupling kernel support hc (W = 0 beyond); at least the largest DEM diameter, "
                          "2-3 diameters give a smooth porosity", unit="m", check=positive)
-    drag: Literal["tsuji", "di_felice", "none"] = key(
-        "tsuji", doc="drag law: Tsuji (Ergun for eps <= 0.8, Wen-Yu above), Di Felice, or none")
+    drag: str = key("tsuji", doc="drag law by name: tsuji (Ergun for eps <= 0.8, Wen-Yu above), di_felice, "
+                    "none, or one registered with couplers.drag.register_drag_law", check=known_drag_law)
     porosity_min: float = key(0.2, doc="porosity is kept within [porosity_min, 1]",
                               check=in_range(0.05, 1.0, hi_open=True))
     porosity_smoothing: Literal["none", "shepard"] = key(

@@ -1,17 +1,9 @@
-"""The coupled step: one explicit sequence between the SPH solver and any DEM engine.
+"""The coupling's state and its phases: each phase a few kernels between the SPH fluid (through
+:class:`~sphdem.adapters.fluid_solver.FluidSolver`) and a DEM engine (through
+:class:`~sphdem.adapters.dem_engine.DemEngine`). :mod:`.step` calls them in their one order.
 
-Per SPH step (see docs/coupling.md):
-  before_sort    pinned SPH particles take the positions and velocities of their spheres
-  [SPH sort by cell]
-  before_forces  (first step of an exchange) porosity at SPH particles and spheres ->
-                 fluid averages at spheres -> drag -> drag reaction on the SPH particles
-  after_pass(k)  (each SPH interaction pass) the pinned particles' fluid force, accumulated;
-                 after the last pass the fluid's pressure accelerations, summed over the
-                 exchange, and at its last step their (1 - eps) share handed to the spheres
-  after_step     every sph_steps_per_exchange steps: forces to the DEM engine, DEM steps,
-                 DEM data back -> DEM cell sort
-The DEM engine steps while the next SPH step runs when ``overlap`` is on; the SPH side
-then works with sphere positions one exchange old.
+DEM arrays named ``d*`` are in the coupler's own cell-sorted DEM order (``dcells.perm`` maps
+back to DEM rows); SPH arrays are the fluid's, in its sorted order (docs/coupling.md).
 """
 from __future__ import annotations
 
@@ -21,21 +13,33 @@ import numpy as np
 import warp as wp
 
 from sphdem.adapters.dem_engine import DemEngine
-from sphdem.adapters.warp_sph.grid import CellList, make_grid
+from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, PinnedParticles
+from sphdem.adapters.neighbours.cell_list import CellList, make_grid
+from sphdem.adapters.neighbours.wendland import kernel_constants
 from sphdem.errors import CaseError
 
 from . import kernels_at_spheres as ks
 from . import kernels_coupling as kc
-from .laws import coupling_kernel
-
-MODEL_CODE = {"none": 0, "permeable": 1, "impermeable": 2}
+from .case import CouplingModel
 
 
 def sphere_models(case, dem: DemEngine) -> np.ndarray:
-    """Coupling model code (0 none, 1 permeable, 2 impermeable) of each DEM row."""
+    """The :class:`CouplingModel` of each DEM row, int32 (n,)."""
     names = [case.coupling.model_of(g) for g in dem.group_names]
-    codes = np.array([MODEL_CODE[m] for m in names], dtype=np.int32)
+    codes = np.array([CouplingModel.named(m) for m in names], dtype=np.int32)
     return codes[dem.group] if len(dem.group) else np.zeros(0, dtype=np.int32)
+
+
+def fluid_options(coupling, models: np.ndarray, dem: DemEngine) -> FluidOptions:
+    """What the coupled run asks of the fluid solver: porous fluid for permeable spheres, an SPH
+    particle pinned on each impermeable one ([coupling] keys as plain options)."""
+    rows = np.nonzero(models == CouplingModel.IMPERMEABLE)[0]
+    pinned = None
+    if len(rows):
+        pinned = PinnedParticles(positions=dem.positions().numpy()[rows], rows=rows, mass=coupling.pinned_mass,
+                                 force_from=coupling.pinned_force_from, pressure=coupling.pinned_pressure)
+    return FluidOptions(porous=bool(np.any(models == CouplingModel.PERMEABLE)),
+                        porous_pressure=coupling.porous_pressure, pinned=pinned)
 
 
 def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, float, float, float]]:
@@ -44,57 +48,68 @@ def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, floa
     The porosity near them counts the spheres' mirror images (see kernels_coupling.solid_with_images).
     Moving walls and STL meshes are not mirrored, nor are walls across a periodic axis of the
     fluid: there the kernel sums already wrap round to the spheres on the far side, and images
-    would count the solid near the wall twice (measured in the overflow case: porosity clamped at
-    porosity_min within 1.5 m of the DEM's side walls of a y-periodic slice, 0.60 in between).
+    would count the solid near the wall twice (porosity clamped at porosity_min beside the DEM's
+    side walls of a y-periodic slice; tests/couplers/test_porosity_walls.py).
     """
     across = [k for k in range(3) if periodic[k]]
     return [(*n, d) for n, d in dem.fixed_planes() if not any(abs(n[k]) > 1e-9 for k in across)]
 
 
 class Coupler:
-    """Couples ``sph`` (an SphSolver built with porous/pinned as the case needs) to ``dem``."""
+    """Couples ``fluid`` (built with :func:`fluid_options`) to ``dem``; ``models`` per DEM row."""
 
-    def __init__(self, case, sph, dem: DemEngine, models: np.ndarray):
-        self.case, self.sph, self.dem = case, sph, dem
+    def __init__(self, case, fluid: FluidSolver, dem: DemEngine, models: np.ndarray):
         c = case.coupling
-        self.cfg = c
-        d = sph.device
-        self.device = d
+        self.fluid, self.dem = fluid, dem
+        self.device = fluid.device
         self.n_dem = dem.n
-        self.ck = coupling_kernel(c.support)
+        self.kernel = kernel_constants(c.support)
         self.eps_min = c.porosity_min
-        self.mass = sph.params.mass
         self.mu = case.physics.viscosity
+        self.mass = fluid.particle_mass
+        self.porous = fluid.options.porous
         self.steps_per_exchange = c.sph_steps_per_exchange
         self.dem_steps = int(round(c.sph_steps_per_exchange * case.sph.dt / dem.dt))
         self.frozen = c.freeze_dem
         self.overlap = c.overlaps(dem.runs_concurrently)
-        periodic = sph.periodic
+        self.smooth = c.porosity_smoothing == "shepard"
+        self.drag_kernel = ks.fluid_at_dem_kernel(c.drag)
+        self.pass_weight = 1.0 / (fluid.passes * self.steps_per_exchange)
+        self._grids(case)
+        self._arrays(case, models)
+        self.dem_in_flight = False  #: overlap: DEM steps started at the last exchange, not yet waited for
+        self.exchanges = 0  #: exchanges that stepped the DEM engine
+        self.receive_dem_data()
+
+    def _grids(self, case) -> None:
+        """The coupler's DEM cells (support / DEM_REACH) and its reach into the fluid's cells."""
+        c, fluid = case.coupling, self.fluid
         lo, hi = case.domain.min, case.domain.max
         for k, axis in enumerate("xyz"):
-            if periodic[k] and hi[k] - lo[k] < 3.0 * c.support * (1 - 1e-9):
+            if fluid.periodic[k] and hi[k] - lo[k] < 3.0 * c.support * (1 - 1e-9):
                 raise CaseError("coupling.support", f"the periodic {axis} extent {hi[k] - lo[k]:g} m must be at least "
                                 f"three coupling supports ({3 * c.support:g} m)")
-        self.dgrid = make_grid(lo, hi, c.support, int(kc.DEM_REACH), periodic)
-        self.dcells = CellList(self.dgrid, max(1, self.n_dem), d)
-        self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within DEM_REACH cells of a sphere
-        edge = min(float(sph.grid.cell[k]) for k in range(3))
-        self.reach = int(math.ceil((c.support + float(sph.grid.skin)) / edge - 1e-9))
+        self.dgrid = make_grid(lo, hi, c.support, int(kc.DEM_REACH), fluid.periodic)
+        self.dcells = CellList(self.dgrid, max(1, self.n_dem), self.device)
+        grid = fluid.neighbours.grid
+        edge = min(float(grid.cell[k]) for k in range(3))
+        self.reach = int(math.ceil((c.support + float(grid.skin)) / edge - 1e-9))
         for k, axis in enumerate("xyz"):
-            if periodic[k] and int(sph.grid.dims[k]) < 2 * self.reach + 1:
+            if fluid.periodic[k] and int(grid.dims[k]) < 2 * self.reach + 1:
                 raise CaseError("coupling.support", f"{c.support:g} m is too large for the periodic {axis} extent")
 
-        n = max(1, self.n_dem)
-        self.n_pinned = int(np.sum(models == MODEL_CODE["impermeable"]))
+    def _arrays(self, case, models: np.ndarray) -> None:
+        d, n, n_sph = self.device, max(1, self.n_dem), self.fluid.n
+        self.n_pinned = int(np.sum(models == CouplingModel.IMPERMEABLE))
         self.model = wp.array(models.astype(np.int32), dtype=wp.int32, device=d)
-        self.radius = dem.radii()
-        self.volume = dem.volumes()
-        self.dx4 = wp.zeros(n, dtype=wp.vec4, device=d)
+        self.radius, self.volume = self.dem.radii(), self.dem.volumes()
+        self.near = wp.zeros(self.dcells.ncells, dtype=wp.int32, device=d)  #: 1 within DEM_REACH cells of a sphere
+        self.dx4 = wp.zeros(n, dtype=wp.vec4, device=d)  #: sorted spheres' (x, permeable volume), m and m^3
         self.dvel = wp.zeros(n, dtype=wp.vec3, device=d)
         self.drad = wp.zeros(n, dtype=float, device=d)
         self.dvol = wp.zeros(n, dtype=float, device=d)
         self.dmodel = wp.zeros(n, dtype=wp.int32, device=d)
-        self.eps_p = wp.ones(n, dtype=float, device=d)
+        self.eps_p = wp.ones(n, dtype=float, device=d)  #: porosity at each sorted sphere
         self.fd = wp.zeros(n, dtype=wp.vec3, device=d)  #: drag on each sorted sphere, N
         self.fp = wp.zeros(n, dtype=wp.vec3, device=d)  #: pressure share, N
         self.norm = wp.zeros(n, dtype=float, device=d)
@@ -102,32 +117,29 @@ class Coupler:
         self.rhof = wp.zeros(n, dtype=float, device=d)
         self.fpin = wp.zeros(n, dtype=wp.vec3, device=d)  #: pinned particles' force, id order, N
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
-        self.solid = wp.zeros(sph.n if sph.porous else 1, dtype=float, device=d)  #: kernel-averaged solid
-        self.smooth = c.porosity_smoothing == "shepard"
-        self.eps_raw = wp.ones(sph.n if self.smooth else 1, dtype=float, device=d)  #: before smoothing
-        self.drag_kernel = ks.fluid_at_dem_kernel(c.drag if c.drag != "none" else "none")
-        # partial sums of the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU
-        self.threads_per_sphere = (2 * self.reach + 1) ** 2 if d.is_cuda else 1
-        self.part4 = wp.zeros((n, self.threads_per_sphere), dtype=wp.vec4, device=d)
-        self.part_rho = wp.zeros((n, self.threads_per_sphere), dtype=float, device=d)
-        self.part3 = wp.zeros((n, self.threads_per_sphere), dtype=wp.vec3, device=d)
-        rows = mirror_planes(case.dem, periodic)
+        self.solid = wp.zeros(n_sph if self.porous else 1, dtype=float, device=d)  #: kernel-averaged solid
+        self.eps_raw = wp.ones(n_sph if self.smooth else 1, dtype=float, device=d)  #: before smoothing
+        # the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU, where one per
+        # sphere leaves most of the card idle; on the CPU a thread per row only repeats its set-up
+        self.split_sphere_sums((2 * self.reach + 1) ** 2 if d.is_cuda else 1)
+        rows = mirror_planes(case.dem, self.fluid.periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
         self.dem_x = wp.zeros(n, dtype=wp.vec3, device=d)  #: sphere positions, id order, m
         self.dem_v = wp.zeros(n, dtype=wp.vec3, device=d)  #: sphere velocities, id order, m/s
-        self._step_in_exchange = 0
-        self.recording = False  #: steps are being recorded (a CUDA graph): the exchange is left to the caller
-        self._pending = False
-        self.relaxing = False  #: True while the fluid relaxes before t = 0: the DEM is not stepped
-        self.exchanges = 0
-        self._fetch()
-        self.pass_weight = 1.0 / (sph.passes * self.steps_per_exchange)
 
-    # ---- data from the DEM engine --------------------------------------------------------------
+    def split_sphere_sums(self, threads: int) -> None:
+        """Each sphere's sums over the fluid by ``threads`` threads, each over every threads-th cell row."""
+        n, d = max(1, self.n_dem), self.device
+        self.threads_per_sphere = threads
+        self.part4 = wp.zeros((n, threads), dtype=wp.vec4, device=d)
+        self.part_rho = wp.zeros((n, threads), dtype=float, device=d)
+        self.part3 = wp.zeros((n, threads), dtype=wp.vec3, device=d)
 
-    def _fetch(self) -> None:
-        """DEM positions and velocities (id order) and the coupler's cell-sorted copies."""
+    # ---- DEM data in -----------------------------------------------------------------------------
+
+    def receive_dem_data(self) -> None:
+        """DEM positions and velocities (id order) into the coupler's arrays and its DEM cells."""
         if self.n_dem == 0:
             return
         # copied into the coupler's own arrays, which a recorded CUDA graph can keep reading
@@ -138,89 +150,98 @@ class Coupler:
                   inputs=[self.dem_x, self.dem_v, self.radius, self.volume, self.model, self.dcells.perm],
                   outputs=[self.dx4, self.dvel, self.drad, self.dvol, self.dmodel], device=self.device)
         # one thread per sphere marks the cells around it: a kernel over all cells reading their
-        # 125 neighbours cost 0.33 ms at 2 M cells on the H100, more than the sums it saves
+        # neighbours would cost more than the sums it saves
         self.near.zero_()
         wp.launch(kc.mark_near, dim=self.n_dem, inputs=[self.dx4, self.dgrid], outputs=[self.near],
                   device=self.device)
 
+    def resume(self, exchanges: int) -> None:
+        """Continue a run from a checkpoint: its exchange count, the DEM engine's restored data."""
+        self.exchanges = exchanges
+        self.receive_dem_data()
+
     def initialise_density(self) -> None:
-        """Turn the initial intrinsic densities into the superficial eps rho the fluid carries."""
-        s = self.sph
-        self.sph.sort()
-        self._porosity()
-        eps = s.state["eps"].numpy()
-        for name in ("rho", "rho_prev"):  # Verlet keeps the previous step's density too
-            if name in s.state:
-                s.state[name].assign((s.state[name].numpy() * eps).astype(np.float32))
+        """Turn the fluid's initial intrinsic densities into the superficial eps rho it carries."""
+        self._fluid_porosity()
+        self.fluid.make_density_superficial()
 
-    # ---- hooks called by the SPH solver ----------------------------------------------------------
+    # ---- the phases of a coupled step ----------------------------------------------------------------
 
-    def before_sort(self) -> None:
+    def pin_particles(self) -> None:
+        """Pinned SPH particles take the positions and velocities of their spheres."""
         if self.n_pinned == 0:
             return
-        s = self.sph.state
-        wp.launch(kc.set_pinned, dim=self.sph.n, inputs=[s["kind"], s["body"], self.dem_x, self.dem_v],
-                  outputs=[s["x"], s["v"]], device=self.device)
+        s = self.fluid.state
+        wp.launch(kc.set_pinned, dim=self.fluid.n, inputs=[s.kind, s.body, self.dem_x, self.dem_v],
+                  outputs=[s.x, s.v], device=self.device)
 
-    def _porosity(self) -> None:
-        """eps (and 1/eps) at the SPH particles."""
-        s = self.sph.state
-        wp.launch(kc.sph_porosity, dim=self.sph.n,
-                  inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near, self.ck,
-                          self.eps_min, self.planes, self.n_planes],
-                  outputs=[self.solid, self.eps_raw if self.smooth else s["eps"]], device=self.device)
-        if self.smooth:
-            sph = self.sph
-            wp.launch(kc.smooth_porosity, dim=sph.n,
-                      inputs=[s["x"], s["rho"], s["kind"], self.eps_raw, sph.cells.offsets, sph.grid, sph.reach,
-                              sph.kconst],
-                      outputs=[s["eps"]], device=self.device)
-        wp.launch(kc.reciprocal, dim=self.sph.n, inputs=[s["eps"]], outputs=[s["inv_eps"]], device=self.device)
-
-    def before_forces(self) -> None:
-        # once per exchange: the spheres move only at exchanges, and a fluid particle moves |v| dt
-        # per step against a coupling support of metres, so its porosity and solid fraction are
-        # carried with it (re-sorted with its state) between exchanges (docs/coupling.md)
-        self.sph.restart_pressure_sum = self._step_in_exchange == 0
-        if self.n_dem == 0 or self._step_in_exchange != 0:
+    def porosity(self) -> None:
+        """eps (and 1/eps) at the fluid particles, eps at the spheres."""
+        if self.n_dem == 0:
             return
-        sph = self.sph
-        s = sph.state
-        if sph.porous:
-            self._porosity()
+        if self.porous:
+            self._fluid_porosity()
         wp.launch(kc.dem_porosity, dim=self.n_dem,
-                  inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.ck, self.eps_min, self.planes,
+                  inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.kernel, self.eps_min, self.planes,
                           self.n_planes],
                   outputs=[self.eps_p], device=self.device)
+
+    def _fluid_porosity(self) -> None:
+        fluid = self.fluid
+        s, nb = fluid.state, fluid.neighbours
+        wp.launch(kc.sph_porosity, dim=fluid.n,
+                  inputs=[s.x, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
+                          self.eps_min, self.planes, self.n_planes],
+                  outputs=[self.solid, self.eps_raw if self.smooth else s.eps], device=self.device)
+        if self.smooth:
+            wp.launch(kc.smooth_porosity, dim=fluid.n,
+                      inputs=[s.x, s.rho, s.kind, self.eps_raw, nb.offsets, nb.grid, nb.reach, nb.kernel],
+                      outputs=[s.eps], device=self.device)
+        wp.launch(kc.reciprocal, dim=fluid.n, inputs=[s.eps], outputs=[s.inv_eps], device=self.device)
+
+    def fluid_at_spheres(self) -> None:
+        """Fluid averages (velocity, density) at each permeable sphere, and its drag."""
+        if self.n_dem == 0:
+            return
+        s, nb = self.fluid.state, self.fluid.neighbours
         wp.launch(ks.fluid_rows, dim=(self.n_dem, self.threads_per_sphere),
-                  inputs=[self.dx4, self.dmodel, s["x"], s["v"], s["rho"], s["eps"], s["kind"], sph.cells.offsets,
-                          sph.grid, self.reach, self.ck, self.mass],
+                  inputs=[self.dx4, self.dmodel, s.x, s.v, s.rho, s.eps, s.kind, nb.offsets, nb.grid, self.reach,
+                          self.kernel, self.mass],
                   outputs=[self.part4, self.part_rho], device=self.device)
         wp.launch(self.drag_kernel, dim=self.n_dem,
-                  inputs=[self.part4, self.part_rho, self.dvel, self.drad, self.dvol, self.dmodel, self.eps_p,
-                          self.mu],
+                  inputs=[self.part4, self.part_rho, self.dvel, self.drad, self.dvol, self.dmodel, self.eps_p, self.mu],
                   outputs=[self.fd, self.norm, self.vf, self.rhof], device=self.device)
-        wp.launch(kc.drag_reaction, dim=sph.n,
-                  inputs=[s["x"], s["rho"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near,
-                          self.ck, self.fd, self.norm, self.mass],
-                  outputs=[s["ext"]], device=self.device)
+
+    def drag_reaction(self) -> None:
+        """Minus each sphere's drag, shared among the fluid particles with the weights that averaged it."""
+        if self.n_dem == 0:
+            return
+        fluid = self.fluid
+        s = fluid.state
+        wp.launch(kc.drag_reaction, dim=fluid.n,
+                  inputs=[s.x, s.rho, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
+                          self.fd, self.norm, self.mass],
+                  outputs=[s.ext], device=self.device)
+
+    def open_exchange(self) -> None:
+        """The forces summed over an exchange (pressure share, pinned particles') start at zero."""
+        if self.n_dem == 0:
+            return
         self.fp.zero_()
         self.fpin.zero_()
 
-    def after_pass(self, k: int) -> None:
-        if self.n_dem == 0:
+    def pinned_force(self) -> None:
+        """Add the last pass's share of the pinned particles' fluid force, rho V_dem f_ff, to their spheres."""
+        if self.n_dem == 0 or self.n_pinned == 0:
             return
-        sph = self.sph
-        s = sph.state
-        if sph.porous and k == sph.passes - 1:
-            self._pressure_share()
-        if self.n_pinned:
-            wp.launch(kc.pinned_force, dim=sph.n,
-                      inputs=[s["kind"], s["body"], sph.acc, sph.xr, self.volume, self.pass_weight],
-                      outputs=[self.fpin], device=self.device)
+        fluid = self.fluid
+        s = fluid.state
+        wp.launch(kc.pinned_force, dim=fluid.n,
+                  inputs=[s.kind, s.body, fluid.acc, fluid.pass_state, self.volume, self.pass_weight],
+                  outputs=[self.fpin], device=self.device)
 
-    def _pressure_share(self) -> None:
-        """The (1 - eps) share of the fluid's pressure force, handed to the spheres.
+    def pressure_share(self) -> None:
+        """The (1 - eps) share of the fluid's pressure force over the exchange, handed to the spheres.
 
         It is linear in each pass's pressure acceleration, and the rest of it (a particle's
         porosity, and its position to |v| dt per step) is fixed within an exchange: one gather of
@@ -228,60 +249,50 @@ class Coupler:
         weights V_p W / S_a take the solid fraction S_a at the positions of that step, so the
         spheres receive exactly what the fluid kept back (momentum to round-off).
         """
-        sph = self.sph
-        s = sph.state
-        if self._step_in_exchange < self.steps_per_exchange - 1:
+        if self.n_dem == 0 or not self.porous:
             return
+        fluid = self.fluid
+        s, nb = fluid.state, fluid.neighbours
         if self.steps_per_exchange > 1:
-            wp.launch(kc.sph_solid, dim=sph.n,
-                      inputs=[s["x"], s["kind"], self.dx4, self.dcells.offsets, self.dgrid, self.near, self.ck,
+            wp.launch(kc.sph_solid, dim=fluid.n,
+                      inputs=[s.x, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
                               self.planes, self.n_planes],
                       outputs=[self.solid], device=self.device)
         wp.launch(ks.pressure_rows, dim=(self.n_dem, self.threads_per_sphere),
-                  inputs=[self.dx4, self.dmodel, s["x"], s["kind"], s["eps"], self.solid, s["acc_pressure_sum"],
-                          sph.cells.offsets, sph.grid, self.reach, self.ck, self.mass, self.planes, self.n_planes],
+                  inputs=[self.dx4, self.dmodel, s.x, s.kind, s.eps, self.solid, s.acc_pressure_sum, nb.offsets,
+                          nb.grid, self.reach, self.kernel, self.mass, self.planes, self.n_planes],
                   outputs=[self.part3], device=self.device)
         wp.launch(ks.pressure_share, dim=self.n_dem, inputs=[self.part3, self.pass_weight], outputs=[self.fp],
                   device=self.device)
 
-    def after_step(self) -> None:
-        self._step_in_exchange += 1
-        if self._step_in_exchange < self.steps_per_exchange:
-            return
-        self._step_in_exchange = 0
-        if not self.recording:
-            self.exchange()
+    def exchange(self, step_dem: bool = True) -> None:
+        """Forces to the DEM engine, its steps, its data back (the end of an exchange interval).
 
-    def exchange(self) -> None:
-        """Forces to the DEM engine, its steps, its data back (at the end of an exchange interval)."""
-        self.exchanges += 1
+        ``step_dem`` False (a relaxation before t = 0) only sums the forces: the spheres stay put.
+        """
         if self.n_dem == 0:
+            self.exchanges += int(step_dem)
             return
         wp.launch(kc.total_force, dim=self.n_dem, inputs=[self.dcells.perm, self.fd, self.fp, self.fpin],
                   outputs=[self.force], device=self.device)
-        if self.frozen or self.relaxing:
+        if not step_dem:
             return
-        if self._pending:  # overlap: the DEM steps started after the previous exchange
-            self.dem.step_end()
-            self._fetch()
+        self.exchanges += 1
+        if self.frozen:
+            return
+        self.finish()  # overlap: the DEM steps started at the previous exchange
         self.dem.set_external(self.force)
         self.dem.step_begin(self.dem_steps)
-        if self.overlap:
-            self._pending = True
-        else:
-            self.dem.step_end()
-            self._fetch()
-
-    def restart_interval(self) -> None:
-        """The next SPH step opens an exchange interval (after a relaxation of any length)."""
-        self._step_in_exchange = 0
+        self.dem_in_flight = True
+        if not self.overlap:
+            self.finish()
 
     def finish(self) -> None:
-        """Wait for DEM steps still running (before output, checkpoints or the end)."""
-        if self._pending:
+        """Wait for DEM steps still running and take their data (before output, checkpoints, the end)."""
+        if self.dem_in_flight:
             self.dem.step_end()
-            self._fetch()
-            self._pending = False
+            self.dem_in_flight = False
+            self.receive_dem_data()
 
     # ---- diagnostics -----------------------------------------------------------------------------
 

@@ -3,19 +3,21 @@
 There are far fewer spheres than fluid particles (47 k against 1 M in ``bench coupled``), and
 each sphere sums over tens to thousands of fluid particles: one thread per sphere would leave
 most of a GPU idle, each thread waiting on its own chain of loads. So each sum is split by
-cell row: thread (p, t) of T threads per sphere sums rows t, t + T, ... of the (2 reach + 1)^2
-SPH cell rows around sphere p into part[p, t], and a second kernel adds a sphere's T parts in
-a fixed order (deterministic, no atomics). T is one per row on a GPU and 1 on the CPU, where
+cell row: thread (p, t) of T threads per sphere sums rows t, t + T, ... of the SPH cell rows
+around sphere p (:func:`neighbour_row`) into part[p, t], and a second kernel adds a sphere's T
+parts in a fixed order (deterministic, no atomics). T is one per row on a GPU and 1 on the CPU, where
 a thread per row would only repeat the per-sphere set-up. SPH arrays are in the solver's
 sorted order, sphere arrays in the coupler's.
 """
 import warp as wp
 
-from sphdem.adapters.warp_sph.cells import Grid, cell_coord, cell_fraction, row_range, separation
-from sphdem.adapters.warp_sph.constants import FLUID
+from sphdem.adapters.fluid_solver import FLUID
+from sphdem.adapters.neighbours.cells import Grid, cell_coord, cell_fraction, neighbour_row, row_count, separation
+from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value_r2
 
+from .drag import drag_law
 from .kernels_coupling import PERMEABLE, mirror
-from .laws import CouplingKernel, coupling_weight, di_felice_beta, drag_force, tsuji_beta
+from .laws import drag_force
 
 wp.set_module_options({"enable_backward": False})
 
@@ -24,7 +26,7 @@ wp.set_module_options({"enable_backward": False})
 def fluid_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
                v: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), eps: wp.array(dtype=float),
                kind: wp.array(dtype=wp.int32), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
-               ck: CouplingKernel, mass: float, part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float)):
+               ck: KernelConstants, mass: float, part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float)):
     # rows t, t + T, ... around sphere p: (sum V_a W, sum V_a W v_a) and sum V_a W rho_a / eps_a
     p, t = wp.tid()
     part[p, t] = wp.vec4(0.0, 0.0, 0.0, 0.0)
@@ -35,22 +37,18 @@ def fluid_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x
     xp = wp.vec3(q[0], q[1], q[2])
     cc = cell_coord(g, xp)
     f = cell_fraction(g, xp, cc)
-    side = 2 * reach + 1
     n = float(0.0)
     vs = wp.vec3(0.0, 0.0, 0.0)
     rs = float(0.0)
-    for r in range(t, side * side, part.shape[1]):
-        dy = r % side - reach
-        dz = r // side - reach
-        for piece in range(2):
-            rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
-            for a in range(rng[0], rng[1]):
-                if kind[a] == FLUID:
-                    d = separation(g, x[a], xp)
-                    w = (mass / rho[a]) * coupling_weight(ck, wp.dot(d, d))
-                    n += w
-                    vs += w * v[a]
-                    rs += w * rho[a] / eps[a]
+    for r in range(t, row_count(reach, 2), part.shape[1]):
+        rng = neighbour_row(g, offsets, cc, f, r, reach, 2, ck.h2)
+        for a in range(rng[0], rng[1]):
+            if kind[a] == FLUID:
+                d = separation(g, x[a], xp)
+                w = (mass / rho[a]) * kernel_value_r2(ck, wp.dot(d, d))
+                n += w
+                vs += w * v[a]
+                rs += w * rho[a] / eps[a]
     part[p, t] = wp.vec4(n, vs[0], vs[1], vs[2])
     part_rho[p, t] = rs
 
@@ -59,15 +57,14 @@ _DRAG = {}
 
 
 def fluid_at_dem_kernel(drag: str):
-    """Shepard averages at each permeable sphere from its rows, and its drag by the law named ``drag``."""
+    """Shepard averages at each permeable sphere from its rows, and its drag by the law named ``drag``
+    (a name of :data:`drag.DRAG_LAWS`)."""
     if drag not in _DRAG:
-        _DRAG[drag] = _build_drag(drag)
+        _DRAG[drag] = _build_drag(drag_law(drag))
     return _DRAG[drag]
 
 
-def _build_drag(drag: str):
-    tsuji = drag == "tsuji"
-    di_felice = drag == "di_felice"
+def _build_drag(beta_of):
 
     @wp.kernel(module="unique", enable_backward=False)
     def fluid_at_dem(part: wp.array2d(dtype=wp.vec4), part_rho: wp.array2d(dtype=float),
@@ -96,10 +93,8 @@ def _build_drag(drag: str):
         e = eps_p[p]
         dv = wp.length(v_f - dvel[p])
         beta = float(0.0)
-        if wp.static(tsuji):
-            beta = tsuji_beta(e, drad[p], mu, rho_f, dv)
-        if wp.static(di_felice):
-            beta = di_felice_beta(e, drad[p], mu, rho_f, dv)
+        if wp.static(beta_of is not None):
+            beta = wp.static(beta_of)(e, drad[p], mu, rho_f, dv)
         wet = wp.min(1.0, n / e)
         fd[p] = wet * drag_force(beta, e, dvol[p], v_f, dvel[p])
         norm[p] = n
@@ -113,25 +108,21 @@ def _build_drag(drag: str):
 def pressure_rows_sum(xp: wp.vec3, vp: float, t: int, stride: int, x: wp.array(dtype=wp.vec3),
                       kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
                       acc_sum: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
-                      ck: CouplingKernel, mass: float):
+                      ck: KernelConstants, mass: float):
     """sum_a (1 - eps_a) m g_a V_p W(|x_a - xp|) / S_a over the fluid of cell rows t, t + stride, ... around xp (N).
 
     g_a (m/s^2) is the pressure acceleration summed over the passes of the exchange (acc_sum).
     """
     cc = cell_coord(g, xp)
     f = cell_fraction(g, xp, cc)
-    side = 2 * reach + 1
     s = wp.vec3(0.0, 0.0, 0.0)
-    for r in range(t, side * side, stride):
-        dy = r % side - reach
-        dz = r // side - reach
-        for piece in range(2):
-            rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, ck.h2)
-            for a in range(rng[0], rng[1]):
-                if kind[a] == FLUID and solid[a] > 0.0:
-                    d = separation(g, x[a], xp)
-                    w = vp * coupling_weight(ck, wp.dot(d, d)) / solid[a]
-                    s += ((1.0 - eps[a]) * mass * w) * acc_sum[a]
+    for r in range(t, row_count(reach, 2), stride):
+        rng = neighbour_row(g, offsets, cc, f, r, reach, 2, ck.h2)
+        for a in range(rng[0], rng[1]):
+            if kind[a] == FLUID and solid[a] > 0.0:
+                d = separation(g, x[a], xp)
+                w = vp * kernel_value_r2(ck, wp.dot(d, d)) / solid[a]
+                s += ((1.0 - eps[a]) * mass * w) * acc_sum[a]
     return s
 
 
@@ -139,7 +130,7 @@ def pressure_rows_sum(xp: wp.vec3, vp: float, t: int, stride: int, x: wp.array(d
 def pressure_rows(dx4: wp.array(dtype=wp.vec4), dmodel: wp.array(dtype=wp.int32), x: wp.array(dtype=wp.vec3),
                   kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), solid: wp.array(dtype=float),
                   acc_sum: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
-                  ck: CouplingKernel, mass: float, planes: wp.array(dtype=wp.vec4), n_planes: int, part: wp.array2d(dtype=wp.vec3)):
+                  ck: KernelConstants, mass: float, planes: wp.array(dtype=wp.vec4), n_planes: int, part: wp.array2d(dtype=wp.vec3)):
     # the (1 - eps_a) share of each fluid particle's pressure force (of every pass), handed to the
     # spheres around it (and to their wall images, which stand for them) in proportion to
     # V_p W / S_a, so the spheres together receive exactly sum_a (1 - eps_a) m g_a: part t of sphere p

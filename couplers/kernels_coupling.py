@@ -8,17 +8,18 @@ used to take it back, and momentum balances to round-off.
 """
 import warp as wp
 
-from sphdem.adapters.warp_sph.cells import (Grid, cell_coord, cell_fraction, linear_cell, row_range, separation,
-                                            wrap_or_skip)
-from sphdem.adapters.warp_sph.constants import FLUID, PINNED
-from sphdem.adapters.warp_sph.laws import KernelConstants, kernel_value
+from sphdem.adapters.fluid_solver import FLUID, PINNED
+from sphdem.adapters.neighbours.cells import (Grid, cell_coord, cell_fraction, linear_cell, neighbour_row, row_count,
+                                              separation, wrap_or_skip)
+from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value, kernel_value_r2
 
-from .laws import CouplingKernel, coupling_weight, porosity_from_solid
+from .case import CouplingModel
+from .laws import porosity_from_solid
 
 wp.set_module_options({"enable_backward": False})
 
-PERMEABLE = wp.constant(1)
-IMPERMEABLE = wp.constant(2)
+PERMEABLE = wp.constant(int(CouplingModel.PERMEABLE))
+IMPERMEABLE = wp.constant(int(CouplingModel.IMPERMEABLE))
 #: the coupler's DEM cells have an edge of support / DEM_REACH: sums over the spheres around a
 #: point walk (2 DEM_REACH + 1)^2 rows trimmed to the support sphere. Stones of small spheres
 #: put ~170 spheres in a cell of the overflow case's 2.16 m support; cells of half that edge
@@ -35,25 +36,23 @@ def mirror(x: wp.vec3, plane: wp.vec4):
 
 @wp.func
 def solid_sum(xa: wp.vec3, dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
-              ck: CouplingKernel):
+              ck: KernelConstants):
     """Kernel-averaged solid fraction sum_p V_p W(|xa - x_p|) of the spheres in dx4 = (x, V)."""
     cc = cell_coord(dgrid, xa)
     f = cell_fraction(dgrid, xa, cc)
     s = float(0.0)
-    for dz in range(-DEM_REACH, DEM_REACH + 1):
-        for dy in range(-DEM_REACH, DEM_REACH + 1):
-            for piece in range(2):
-                rng = row_range(dgrid, doffsets, cc, f, dy, dz, DEM_REACH, piece, ck.h2)
-                for p in range(rng[0], rng[1]):
-                    q = dx4[p]
-                    d = separation(dgrid, xa, wp.vec3(q[0], q[1], q[2]))
-                    s += q[3] * coupling_weight(ck, wp.dot(d, d))
+    for r in range(row_count(DEM_REACH, 2)):
+        rng = neighbour_row(dgrid, doffsets, cc, f, r, DEM_REACH, 2, ck.h2)
+        for p in range(rng[0], rng[1]):
+            q = dx4[p]
+            d = separation(dgrid, xa, wp.vec3(q[0], q[1], q[2]))
+            s += q[3] * kernel_value_r2(ck, wp.dot(d, d))
     return s
 
 
 @wp.func
 def solid_with_images(xa: wp.vec3, dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
-                      ck: CouplingKernel, planes: wp.array(dtype=wp.vec4), n_planes: int):
+                      ck: KernelConstants, planes: wp.array(dtype=wp.vec4), n_planes: int):
     """Solid fraction at xa including the images of the spheres in the DEM's plane walls.
 
     Near a wall part of a sphere's kernel falls where no fluid is; reflecting the spheres (the
@@ -92,7 +91,7 @@ def mark_near(dx4: wp.array(dtype=wp.vec4), dgrid: Grid, near: wp.array(dtype=wp
 
 @wp.func
 def fluid_solid(i: int, x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
-                doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
+                doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: KernelConstants,
                 planes: wp.array(dtype=wp.vec4), n_planes: int):
     """Kernel-averaged solid fraction at SPH particle i: 0 unless it is fluid within reach of a sphere."""
     if kind[i] != FLUID or near[linear_cell(dgrid, cell_coord(dgrid, x[i]))] == 0:
@@ -102,7 +101,7 @@ def fluid_solid(i: int, x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int3
 
 @wp.kernel
 def sph_porosity(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
-                 doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
+                 doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: KernelConstants,
                  eps_min: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
                  solid: wp.array(dtype=float), eps: wp.array(dtype=float)):
     # dx4 = (x, V) of permeable spheres (V = 0 for the others); eps = 1 where the solid is 0
@@ -114,7 +113,7 @@ def sph_porosity(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4
 
 @wp.kernel
 def sph_solid(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: wp.array(dtype=wp.vec4),
-              doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: CouplingKernel,
+              doffsets: wp.array(dtype=wp.int32), dgrid: Grid, near: wp.array(dtype=wp.int32), ck: KernelConstants,
               planes: wp.array(dtype=wp.vec4), n_planes: int, solid: wp.array(dtype=float)):
     # the solid fraction alone, at the particles' current positions
     i = wp.tid()
@@ -123,7 +122,7 @@ def sph_solid(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), dx4: w
 
 @wp.kernel
 def dem_porosity(dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
-                 ck: CouplingKernel, eps_min: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
+                 ck: KernelConstants, eps_min: float, planes: wp.array(dtype=wp.vec4), n_planes: int,
                  eps_p: wp.array(dtype=float)):
     p = wp.tid()
     q = dx4[p]
@@ -134,7 +133,7 @@ def dem_porosity(dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32
 @wp.kernel
 def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                   dx4: wp.array(dtype=wp.vec4), doffsets: wp.array(dtype=wp.int32), dgrid: Grid,
-                  near: wp.array(dtype=wp.int32), ck: CouplingKernel, fd: wp.array(dtype=wp.vec3),
+                  near: wp.array(dtype=wp.int32), ck: KernelConstants, fd: wp.array(dtype=wp.vec3),
                   norm: wp.array(dtype=float), mass: float, ext: wp.array(dtype=wp.vec3)):
     # -F_d of each sphere shared among the fluid particles with the weights that averaged it
     i = wp.tid()
@@ -146,15 +145,13 @@ def drag_reaction(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: 
     cc = cell_coord(dgrid, xa)
     f = cell_fraction(dgrid, xa, cc)
     s = wp.vec3(0.0, 0.0, 0.0)
-    for dz in range(-DEM_REACH, DEM_REACH + 1):
-        for dy in range(-DEM_REACH, DEM_REACH + 1):
-            for piece in range(2):
-                rng = row_range(dgrid, doffsets, cc, f, dy, dz, DEM_REACH, piece, ck.h2)
-                for p in range(rng[0], rng[1]):
-                    if norm[p] > 0.0:
-                        q = dx4[p]
-                        d = separation(dgrid, xa, wp.vec3(q[0], q[1], q[2]))
-                        s += fd[p] * (va * coupling_weight(ck, wp.dot(d, d)) / norm[p])
+    for r in range(row_count(DEM_REACH, 2)):
+        rng = neighbour_row(dgrid, doffsets, cc, f, r, DEM_REACH, 2, ck.h2)
+        for p in range(rng[0], rng[1]):
+            if norm[p] > 0.0:
+                q = dx4[p]
+                d = separation(dgrid, xa, wp.vec3(q[0], q[1], q[2]))
+                s += fd[p] * (va * kernel_value_r2(ck, wp.dot(d, d)) / norm[p])
     ext[i] = -s / mass
 
 
@@ -223,16 +220,14 @@ def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind
     f = cell_fraction(g, xa, cc)
     num = float(0.0)
     den = float(0.0)
-    for dz in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            for piece in range(2):
-                rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, k.h2)
-                for b in range(rng[0], rng[1]):
-                    if kind[b] == FLUID:
-                        d = separation(g, xa, x[b])
-                        w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho[b]
-                        num += w * eps_raw[b]
-                        den += w
+    for r in range(row_count(reach, 2)):
+        rng = neighbour_row(g, offsets, cc, f, r, reach, 2, k.h2)
+        for b in range(rng[0], rng[1]):
+            if kind[b] == FLUID:
+                d = separation(g, xa, x[b])
+                w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho[b]
+                num += w * eps_raw[b]
+                den += w
     eps[i] = num / den
 
 

@@ -2,10 +2,11 @@
 
 Drag is written as a momentum-exchange coefficient beta (kg/(m^3 s)) with the force on a
 DEM sphere of radius r, volume V, in fluid of porosity eps:  F_d = eps V beta (v_f - v_p)
-(Tsuji et al. 1993 form, as in the seed; ../shared/reference/coupled_cases.md).
+(Tsuji et al. 1993 form, as in the seed; ../shared/reference/coupled_cases.md). A drag law is
+chosen by name ([coupling].drag) from the registry in :mod:`.drag`; the coupling's averages weigh
+with the SPH solver's Wendland kernel (:mod:`sphdem.adapters.neighbours.wendland`) of the coupling
+support.
 """
-import math
-
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
@@ -14,46 +15,10 @@ wp.set_module_options({"enable_backward": False})
 ERGUN_LIMIT = wp.constant(0.8)
 
 
-@wp.struct
-class CouplingKernel:
-    """Wendland C2 kernel of the coupling support hc (m), which is at least a DEM diameter."""
-
-    h: float
-    h2: float
-    inv_h: float
-    w_norm: float  #: 21/(2 pi h^3), 1/m^3
-
-
-def coupling_kernel(h: float) -> CouplingKernel:
-    k = CouplingKernel()
-    k.h, k.h2, k.inv_h = h, h * h, 1.0 / h
-    k.w_norm = 21.0 / (2.0 * math.pi * h**3)
-    return k
-
-
-@wp.func
-def coupling_weight(k: CouplingKernel, r2: float):
-    """Wendland weight W(r) (1/m^3) of the coupling kernel for squared distance r2 (m^2)."""
-    if r2 >= k.h2:
-        return 0.0
-    q = wp.sqrt(r2) * k.inv_h
-    a = 1.0 - q
-    a2 = a * a
-    return k.w_norm * a2 * a2 * (4.0 * q + 1.0)
-
-
 @wp.func
 def porosity_from_solid(solid: float, eps_min: float):
     """Porosity 1 - (kernel-averaged solid fraction), kept within [eps_min, 1]."""
     return wp.clamp(1.0 - solid, eps_min, 1.0)
-
-
-@wp.func
-def sphere_drag_coefficient(re: float):
-    """Schiller-Naumann C_D = 24/Re (1 + 0.15 Re^0.687) below Re = 1000, 0.44 above (Re > 0)."""
-    if re >= 1000.0:
-        return 0.44
-    return 24.0 / re * (1.0 + 0.15 * wp.pow(re, 0.687))
 
 
 @wp.func

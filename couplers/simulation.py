@@ -1,19 +1,21 @@
 """A coupled SPH-DEM simulation for the run loop (:class:`sphdem.runner.Simulation`)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
-import warp as wp
 
 from sphdem.adapters.dem_build import build_particles
 from sphdem.adapters.dem_engine import make_engine
-from sphdem.adapters.warp_sph.constants import PINNED
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.adapters.warp_sph.probes import Probes
 from sphdem.adapters.warp_sph.simulation import FluidSimulation
 from sphdem.adapters.warp_sph.solver import SphSolver
 
-from .coupler import Coupler, sphere_models
+from .case import CouplingModel
+from .coupler import Coupler, fluid_options, sphere_models
+from .step import CoupledStep
 
 
 class CoupledSimulation(FluidSimulation):
@@ -24,30 +26,23 @@ class CoupledSimulation(FluidSimulation):
         self.dem = make_engine(case.dem.engine, case, device, Path(out_dir) / "dem")
         try:
             models = sphere_models(case, self.dem)
-            pinned_rows = np.nonzero(models == 2)[0]
-            pinned = None
-            if len(pinned_rows):
-                pinned = (self.dem.positions().numpy()[pinned_rows], pinned_rows)
-            self.solver = SphSolver(case, device, porous=bool(np.any(models == 1)), pinned=pinned)
+            self.solver = SphSolver(case, device, options=fluid_options(case.coupling, models, self.dem))
             self.coupler = Coupler(case, self.solver, self.dem, models)
-            self.solver.coupling = self.coupler
-            if self.solver.porous:
+            if self.solver.options.porous:
                 self.coupler.initialise_density()
+            self.stepper = CoupledStep(self.solver, self.coupler, cuda_graph=case.coupling.cuda_graph)
             self.probes = Probes(self.solver, case.probes)
             self.dt = case.sph.dt
             # each sphere's own mass (kg), rows as in every engine (both start from build_particles)
             self.sphere_mass = build_particles(case.dem, case.dem.engine).mass
-            self._graph = None
-            self._graph_wanted = (case.coupling.cuda_graph and self.solver.device.is_cuda
-                                  and self.solver.integrator == "symplectic")
-            self._eager_done = False  #: one interval ran with plain launches (every module loaded)
         except BaseException:
             self.dem.close()
             raise
 
     def describe(self) -> str:
-        s, c = self.solver, self.coupler
-        models = {m: int(np.sum(c.model.numpy() == code)) for m, code in (("permeable", 1), ("impermeable", 2))}
+        c = self.coupler
+        models = {m.name.lower(): int(np.sum(c.model.numpy() == m))
+                  for m in (CouplingModel.PERMEABLE, CouplingModel.IMPERMEABLE)}
         return (super().describe() + f"\n  DEM: {self.dem.n} spheres on {self.dem.name} (dt {self.dem.dt:g} s, "
                 f"{c.dem_steps} DEM steps per exchange every {c.steps_per_exchange} SPH step(s)); "
                 f"{models['permeable']} permeable, {models['impermeable']} impermeable; coupling support "
@@ -58,84 +53,53 @@ class CoupledSimulation(FluidSimulation):
         s = self.solver
         if self.coupler.n_pinned == 0:
             return ""
-        if "mass" not in s.state:
+        if s.state.mass is None:
             return "\n  pinned particles: the fluid's mass rho0 dp^3 ([coupling].pinned_mass = \"fluid\")"
-        pinned = s.state["kind"].numpy() == PINNED
-        v = s.state["mass"].numpy()[pinned] / (s.params.rho0 * s.params.dp**3)
+        pinned = s.state.kind.numpy() == ParticleKind.PINNED
+        v = s.state.mass.numpy()[pinned] / (s.params.rho0 * s.params.dp**3)
         return (f"\n  pinned particles: the bed volume each stands for, median {np.median(v):.3f} dp^3 "
                 f"(5-95 % {np.percentile(v, 5):.3f}-{np.percentile(v, 95):.3f})")
 
     def prepare(self) -> None:
         """Fresh runs only (not resumed): relax the fluid around the fixed spheres before t = 0
-        (spheres not stepped, fluid velocities damped)."""
+        (spheres not stepped, fluid velocities damped), then restart the clock."""
         duration = self.case.coupling.settle_time
         if duration <= 0:
             return
-        s, c = self.solver, self.coupler
-        c.relaxing = True
-        s.until_d.fill_(1.0e30)
+        s, per = self.solver, self.stepper.per
+        s.end_steps_at(math.inf)
         steps = int(round(duration / self.dt))
         # damping with a time scale of a tenth of the relaxation: v *= 1 - dt / tau each step
         factor = 1.0 - min(1.0, 10.0 * self.dt / duration)
-        for k in range(steps):
-            s.step()
+        for j in range(steps):
+            self.stepper.step(j % per)
+            if j % per == per - 1:
+                self.coupler.exchange(step_dem=False)
             s.damp(factor)
-            if (k + 1) % s.sync_every == 0:
+            if (j + 1) % s.sync_every == 0:
                 s.sync()
         s.sync()
-        c.relaxing = False
-        c.exchanges = 0
-        c.restart_interval()
         s.restart_clock()
 
     def advance(self, until: float) -> None:
         """Whole exchange intervals of fixed dt up to ``until`` (the case check made them whole)."""
-        s, c = self.solver, self.coupler
-        s.until_d.fill_(1.0e30)  # fixed dt: never shortened, the DEM stays in step
+        s, per = self.solver, self.stepper.per
+        s.end_steps_at(math.inf)  # fixed dt: never shortened, the DEM stays in step
         n = int(round((until - s.time) / self.dt))
-        per = c.steps_per_exchange
         since_sync = 0
         for _ in range(n // per):
-            self.exchange_interval()
+            self.stepper.interval()
             since_sync += per
             if since_sync >= s.sync_every:
                 s.sync()
                 since_sync = 0
         s.sync()
-        c.finish()
-
-    def exchange_interval(self) -> None:
-        """The SPH steps of one exchange interval, then the exchange with the DEM engine.
-
-        On CUDA (``[coupling].cuda_graph``, symplectic integrator) the steps are recorded once,
-        coupler kernels included, as a CUDA graph and replayed: every array they touch stays in
-        place (sorts copy back into the same buffers, the coupler keeps its own copies of the DEM
-        data), and nothing in them waits for the host. The exchange runs outside the graph.
-        """
-        s, c = self.solver, self.coupler
-        per = c.steps_per_exchange
-        if self._graph is None and self._graph_wanted and self._eager_done:
-            s.sort_in_place = True
-            c.recording = True
-            try:
-                with wp.ScopedCapture(device=s.device) as capture:
-                    for _ in range(per):
-                        s.step()
-            finally:
-                c.recording = False
-            self._graph = capture.graph
-        if self._graph is not None:
-            wp.capture_launch(self._graph)
-            c.exchange()
-        else:  # the first interval runs eagerly: it loads every module the graph will hold
-            for _ in range(per):
-                s.step()
-            self._eager_done = True
+        self.coupler.finish()
 
     def frame_blocks(self) -> dict:
         blocks = super().frame_blocks()
         h = self.solver.host_arrays()
-        pinned = h["kind"] == 2
+        pinned = h["kind"] == ParticleKind.PINNED
         if np.any(pinned):
             blocks["pinned"] = {"position": h["x"][pinned], "velocity": h["v"][pinned], "pressure": h["pressure"][pinned],
                                 "dem_row": h["body"][pinned]}
@@ -167,8 +131,7 @@ class CoupledSimulation(FluidSimulation):
     def load_state(self, arrays, meta):
         self.solver.load_state(arrays, meta)
         self.dem.load_state({k: arrays[f"dem_{k}"] for k in meta["dem_keys"]})
-        self.coupler.exchanges = int(meta["exchanges"])
-        self.coupler._fetch()
+        self.coupler.resume(int(meta["exchanges"]))
 
     def close(self) -> None:
         self.dem.close()

@@ -1,6 +1,6 @@
 """``sphdem bench TARGET``: performance figures printed as a table (never timed tests).
 
-Each target is a module with ``add_arguments(parser)`` and ``main(args)``.
+Each target is a module of :mod:`sphdem.benches` with ``add_arguments(parser)`` and ``main(args)``.
 """
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import importlib
 import importlib.util
 
 TARGETS = {
-    "sph": ("sphdem.adapters.warp_sph.bench", "SPH step at 1 M and 4 M particles (GPUSPH DamBreak3D)"),
-    "liggghts": ("sphdem.adapters.liggghts.bench", "LIGGGHTS exchange round trip and particle-steps/s"),
-    "dem": ("sphdem.adapters.warp_dem.bench", "Warp DEM particle-steps/s beside LIGGGHTS"),
-    "coupled": ("sphdem.couplers.bench", "SPH step alone vs coupled step"),
-    "overflow": ("sphdem.validation.cases.overflow.bench", "wall time per simulated second of the overflow case"),
+    "sph": ("sphdem.benches.sph", "SPH step at 1 M and 4 M particles (GPUSPH DamBreak3D)"),
+    "liggghts": ("sphdem.benches.liggghts", "LIGGGHTS exchange round trip and particle-steps/s"),
+    "dem": ("sphdem.benches.dem", "Warp DEM particle-steps/s beside LIGGGHTS"),
+    "coupled": ("sphdem.benches.coupled", "SPH step alone vs coupled step"),
+    "overflow": ("sphdem.benches.overflow", "wall time per simulated second of the overflow case"),
 }
 
 

@@ -3,6 +3,7 @@
 The GPU machine has no CPU JIT, so the CPU result travels as a file. Prints the largest
 differences of position, velocity and density after a fixed number of fixed-dt steps.
 """
+import math
 import sys
 from pathlib import Path
 
@@ -20,7 +21,7 @@ STEPS = 200
 def simulate(device: str) -> dict:
     case = variant(load(CASE), sph={"dp": 0.05715 / 12, "dt": 5.0e-5})
     s = SphSolver(case, device)
-    s.until_d.fill_(1.0e9)
+    s.end_steps_at(math.inf)
     for _ in range(STEPS):
         s.step()
     s.sync()

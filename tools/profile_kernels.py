@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import shutil
 import tempfile
 import time
@@ -63,8 +64,8 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--exchange", type=int, default=1, help="SPH steps per exchange (coupled, overflow)")
     a = ap.parse_args()
-    from sphdem.adapters.warp_sph.bench import CASE
     from sphdem.adapters.warp_sph.solver import SphSolver
+    from sphdem.benches.sph import CASE
     from sphdem.case import load
 
     wp.init()
@@ -74,11 +75,11 @@ def main() -> int:
             base = load(CASE)
             case = dataclasses.replace(base, sph=dataclasses.replace(base.sph, dp=a.dp or 0.0034))
             s = SphSolver(case, a.device, reach=a.reach)
-            s.until_d.fill_(1.0e9)
+            s.end_steps_at(math.inf)
             res, wall = profile(s.step, a.steps, a.device)
             report(f"sph, {s.n} particles, reach {a.reach}", res, wall, a.steps)
         else:
-            from sphdem.couplers.bench import bed_case
+            from sphdem.benches.coupled import bed_case
             from sphdem.couplers.simulation import CoupledSimulation
             from sphdem.validation.runs import variant
 
@@ -88,9 +89,11 @@ def main() -> int:
                 case = variant(load(a.case), coupling={"settle_time": 0.0, "sph_steps_per_exchange": a.exchange})
             sim = CoupledSimulation(case, a.device, work / "run")
             try:
-                sim.solver.until_d.fill_(1.0e30)
-                res, wall = profile(sim.solver.step, a.steps, a.device)
-                report(f"{a.what}, {sim.solver.n} SPH + {sim.dem.n} DEM", res, wall, a.steps)
+                sim.solver.end_steps_at(math.inf)
+                intervals = max(1, a.steps // a.exchange)  # whole exchange intervals, per SPH step below
+                res, wall = profile(sim.stepper.interval, intervals, a.device)
+                report(f"{a.what}, {sim.solver.n} SPH + {sim.dem.n} DEM", res, wall / a.exchange,
+                       intervals * a.exchange)
             finally:
                 sim.close()
     finally:

@@ -1,15 +1,7 @@
 """Constants every SPH kernel reads, gathered in one Warp struct (SI units)."""
 import warp as wp
 
-from .laws import KernelConstants, kernel_constants
-
 wp.set_module_options({"enable_backward": False})
-
-#: particle kinds: fluid moves by its forces; wall particles follow their prescribed motion;
-#: pinned particles follow DEM particles (impermeable coupling) but feel the fluid's forces.
-FLUID = wp.constant(0)
-WALL = wp.constant(1)
-PINNED = wp.constant(2)
 
 
 @wp.struct
@@ -56,5 +48,3 @@ def make_constants(p, sph, domain) -> SphConstants:
     c.rho_hi = sph.density_bounds[1] * p.rho0
     return c
 
-
-__all__ = ["FLUID", "WALL", "PINNED", "SphConstants", "make_constants", "KernelConstants", "kernel_constants"]

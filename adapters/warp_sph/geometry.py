@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from sphdem.adapters.fluid_solver import ParticleKind
+
 from .parameters import SphParameters, wall_layers
 
 FACES = {"-x": (0, -1), "+x": (0, 1), "-y": (1, -1), "+y": (1, 1), "-z": (2, -1), "+z": (2, 1)}
@@ -20,7 +22,7 @@ FACES = {"-x": (0, -1), "+x": (0, 1), "-y": (1, -1), "+y": (1, 1), "-z": (2, -1)
 
 @dataclass
 class Particles:
-    """Initial particles in id order (id = row). kind: 0 fluid, 1 wall; body: moving wall or -1."""
+    """Initial particles in id order (id = row). kind: a :class:`ParticleKind`; body: moving wall or -1."""
 
     x: np.ndarray
     v: np.ndarray
@@ -169,14 +171,9 @@ def hydrostatic_density(depth: np.ndarray, p: SphParameters) -> np.ndarray:
     return p.rho0 * (1.0 + (gm - 1.0) * p.rho0 * g * np.maximum(depth, 0.0) / (gm * p.B)) ** (1.0 / (gm - 1.0))
 
 
-def build(case, p: SphParameters) -> Particles:
-    """All initial particles of ``case``: fluid first, then walls, in id order."""
-    dp = p.dp
-    layers = wall_layers(case.sph)
-    g = np.asarray(p.gravity, dtype=float)
-    gn = np.linalg.norm(g)
-    down = g / gn if gn > 0 else np.array([0.0, 0.0, -1.0])
-
+def wall_particles(case, dp: float, layers: int):
+    """Boundary particles of every [[walls]] entry: positions (n, 3), moving body (-1 fixed) and wall
+    index per particle, and the velocity history of each moving body."""
     walls_x, walls_body, walls_id, motion = [], [], [], []
     for i, w in enumerate(case.walls):
         if w.type == "tank":
@@ -195,8 +192,15 @@ def build(case, p: SphParameters) -> Particles:
         walls_body.append(np.full(len(pts), body, dtype=np.int32))
         walls_id.append(np.full(len(pts), i, dtype=np.int32))
     wx = np.concatenate(walls_x) if walls_x else np.zeros((0, 3))
+    body = np.concatenate(walls_body) if walls_body else np.zeros(0, dtype=np.int32)
+    wall = np.concatenate(walls_id) if walls_id else np.zeros(0, dtype=np.int32)
+    return wx, body, wall, motion
 
-    fx, fv, frho, fbox, pore_water = [], [], [], [], []
+
+def fluid_boxes(case, p: SphParameters, down: np.ndarray):
+    """The particles of every [[fluid]] box, per box: positions, velocities, densities; with the
+    free-surface height over each box and, per bed box, (box, particles its porosity asks, bed)."""
+    dp = p.dp
     surfaces = stacked_surfaces(case.fluid, -down)
     lattices = bed_lattices(case.fluid, dp)
     beds = list(lattices)
@@ -206,6 +210,7 @@ def build(case, p: SphParameters) -> Particles:
     asked_of = [b.porosity * float(np.prod(np.subtract(b.max, b.min))) / dp**3 for b in case.fluid]
     bed_ratio = {eps: sum(len(q) for q, b in zip(pts_of, case.fluid) if b.porosity == eps)
                  / sum(a for a, b in zip(asked_of, case.fluid) if b.porosity == eps) for eps in beds}
+    fx, fv, frho, pore_water = [], [], [], []
     for k, (b, top, pts, asked) in enumerate(zip(case.fluid, surfaces, pts_of, asked_of)):
         rho = hydrostatic_density(top - pts @ -down, p) if b.hydrostatic else np.full(len(pts), p.rho0)
         if b.porosity < 1.0:
@@ -221,27 +226,40 @@ def build(case, p: SphParameters) -> Particles:
         fx.append(pts)
         fv.append(np.tile(np.asarray(b.velocity, dtype=float), (len(pts), 1)))
         frho.append(rho)
-        fbox.append(np.full(len(pts), k))
-    fx_all = np.concatenate(fx)
+    return fx, fv, frho, surfaces, pore_water
+
+
+def kept_fluid(fx_all: np.ndarray, wx: np.ndarray, dp: float) -> np.ndarray:
+    """Which fluid particles stay: none within 0.75 dp of a wall particle, and of two closer than
+    dp/2 (overlapping boxes) the first (list a bed's box before the water above it)."""
     keep = np.ones(len(fx_all), dtype=bool)
     if len(wx):
         dist, _ = cKDTree(wx).query(fx_all, k=1, distance_upper_bound=0.75 * dp)
         keep = ~np.isfinite(dist)
-    # overlapping fluid boxes: keep the first particle of any pair closer than dp/2
-    # (boxes listed first win, so list a bed's box before the water above it)
     tree = cKDTree(fx_all)
     for i, j in sorted(tree.query_pairs(0.5 * dp)):
         if keep[i]:
             keep[j] = False
+    return keep
+
+
+def build(case, p: SphParameters) -> Particles:
+    """All initial particles of ``case``: fluid first, then walls, in id order."""
+    g = np.asarray(p.gravity, dtype=float)
+    gn = np.linalg.norm(g)
+    down = g / gn if gn > 0 else np.array([0.0, 0.0, -1.0])
+    wx, w_body, w_wall, motion = wall_particles(case, p.dp, wall_layers(case.sph))
+    fx, fv, frho, surfaces, pore_water = fluid_boxes(case, p, down)
+    fx_all = np.concatenate(fx)
+    keep = kept_fluid(fx_all, wx, p.dp)
     fx_all = fx_all[keep]
     nf, nw = len(fx_all), len(wx)
-    kept_box = np.concatenate(fbox)[keep]
+    kept_box = np.concatenate([np.full(len(q), k) for k, q in enumerate(fx)])[keep]
     pore_water = [(k, int(np.sum(kept_box == k)), asked, bed) for k, asked, bed in pore_water]
-
     # walls start with the hydrostatic density at their depth below the surface of the water
-    # nearest to them, the density dynamic boundary particles settle to beside fluid at rest (with
-    # the highest surface instead, the floor under a lower pool, e.g. the overflow case's harbour
-    # 12.5 m below its upstream water, started that much too high and lifted the stones on it)
+    # nearest to them, the density dynamic boundary particles settle to beside fluid at rest (the
+    # highest surface would start a floor under a lower pool, e.g. the overflow case's harbour
+    # 12.5 m below its upstream water, that much too dense, and lift the stones on it)
     f_surface = np.concatenate([np.full(len(q), top) for q, top in zip(fx, surfaces)])[keep]
     f_open = np.concatenate([np.full(len(q), b.porosity >= 1.0) for q, b in zip(fx, case.fluid)])[keep]
     if f_open.any():  # a bed under a caisson has its own low top: take the open water's
@@ -249,15 +267,13 @@ def build(case, p: SphParameters) -> Particles:
     w_surface = nearest_surface(wx, fx_all, f_surface)
     w_rho = hydrostatic_density(w_surface - wx @ -down, p) if nw else np.zeros(0)
     return Particles(
-        x=np.concatenate([fx_all, wx]),
-        v=np.concatenate([np.concatenate(fv)[keep], np.zeros((nw, 3))]),
+        x=np.concatenate([fx_all, wx]), v=np.concatenate([np.concatenate(fv)[keep], np.zeros((nw, 3))]),
         rho=np.concatenate([np.concatenate(frho)[keep], w_rho]),
-        kind=np.concatenate([np.zeros(nf, dtype=np.int32), np.ones(nw, dtype=np.int32)]),
-        body=np.concatenate([np.full(nf, -1, dtype=np.int32)] + walls_body),
-        wall=np.concatenate([np.full(nf, -1, dtype=np.int32)] + walls_id),
-        motion=motion,
-        pore_water=pore_water,
-        surface=np.concatenate([f_surface, w_surface]),
+        kind=np.concatenate([np.full(nf, ParticleKind.FLUID, dtype=np.int32),
+                             np.full(nw, ParticleKind.WALL, dtype=np.int32)]),
+        body=np.concatenate([np.full(nf, -1, dtype=np.int32), w_body]),
+        wall=np.concatenate([np.full(nf, -1, dtype=np.int32), w_wall]),
+        motion=motion, pore_water=pore_water, surface=np.concatenate([f_surface, w_surface]),
     )
 
 
@@ -342,7 +358,7 @@ def pinned_volumes(x: np.ndarray, pinned: np.ndarray, support: float, dp: float,
 
 
 def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: SphParameters) -> Particles:
-    """``parts`` plus SPH particles pinned to DEM spheres (kind 2, body = DEM row), fluid removed
+    """``parts`` plus SPH particles pinned to DEM spheres (kind PINNED, body = DEM row), fluid removed
     where it overlaps them (closer than 0.75 dp). Their density is the fluid's at rest at their depth
     below the surface of the water nearest to them."""
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
@@ -350,16 +366,16 @@ def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: Sp
     keep = np.ones(parts.n, dtype=bool)
     if n:
         dist, _ = cKDTree(positions).query(parts.x, k=1, distance_upper_bound=0.75 * p.dp)
-        keep = ~np.isfinite(dist) | (parts.kind != 0)
+        keep = ~np.isfinite(dist) | (parts.kind != ParticleKind.FLUID)
     g = np.asarray(p.gravity, dtype=float)
     down = g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, -1.0])
-    fluid = parts.kind == 0
+    fluid = parts.kind == ParticleKind.FLUID
     surface = nearest_surface(positions, parts.x[fluid], parts.surface[fluid])
     rho = hydrostatic_density(surface - positions @ -down, p) if n else np.zeros(0)
     return Particles(
         x=np.concatenate([parts.x[keep], positions]), v=np.concatenate([parts.v[keep], np.zeros((n, 3))]),
         rho=np.concatenate([parts.rho[keep], rho]),
-        kind=np.concatenate([parts.kind[keep], np.full(n, 2, dtype=np.int32)]),
+        kind=np.concatenate([parts.kind[keep], np.full(n, ParticleKind.PINNED, dtype=np.int32)]),
         body=np.concatenate([parts.body[keep], np.asarray(rows, dtype=np.int32)]),
         wall=np.concatenate([parts.wall[keep], np.full(n, -1, dtype=np.int32)]), motion=parts.motion,
         surface=np.concatenate([parts.surface[keep], surface]),

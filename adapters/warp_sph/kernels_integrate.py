@@ -5,7 +5,9 @@ without host synchronisation; the host reads them only every ``sync_every`` step
 """
 import warp as wp
 
-from .constants import FLUID, PINNED, WALL, SphConstants
+from sphdem.adapters.fluid_solver import FLUID, PINNED, WALL
+
+from .constants import SphConstants
 from .laws import piecewise_linear_velocity, tait_pressure
 
 wp.set_module_options({"enable_backward": False})

@@ -1,9 +1,12 @@
 """Warp kernels of the probes: kernel interpolation at points, surge-front extent."""
 import warp as wp
 
-from .cells import Grid, cell_coord, cell_fraction, row_range, separation
-from .constants import FLUID, SphConstants
-from .laws import KernelConstants, kernel_value, tait_pressure
+from sphdem.adapters.fluid_solver import FLUID
+from sphdem.adapters.neighbours.cells import Grid, cell_coord, cell_fraction, neighbour_row, row_count, separation
+from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value
+
+from .constants import SphConstants
+from .laws import tait_pressure
 
 wp.set_module_options({"enable_backward": False})
 
@@ -21,19 +24,17 @@ def interpolate_at_points(points: wp.array(dtype=wp.vec3), xr: wp.array(dtype=wp
     f = cell_fraction(g, xa, cc)
     s = float(0.0)
     sp = float(0.0)
-    for dz in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            for piece in range(2):
-                rng = row_range(g, offsets, cc, f, dy, dz, reach, piece, k.h2)
-                for j in range(rng[0], rng[1]):
-                    if kind[j] == FLUID:
-                        b4 = xr[j]
-                        d = separation(g, xa, wp.vec3(b4[0], b4[1], b4[2]))
-                        r2 = wp.dot(d, d)
-                        if r2 < k.h2:
-                            w = kernel_value(k, wp.sqrt(r2)) * c.mass / b4[3]
-                            s += w
-                            sp += w * tait_pressure(b4[3] / eps[j], c.rho0, c.B, c.gamma)
+    for r in range(row_count(reach, 2)):
+        rng = neighbour_row(g, offsets, cc, f, r, reach, 2, k.h2)
+        for j in range(rng[0], rng[1]):
+            if kind[j] == FLUID:
+                b4 = xr[j]
+                d = separation(g, xa, wp.vec3(b4[0], b4[1], b4[2]))
+                r2 = wp.dot(d, d)
+                if r2 < k.h2:
+                    w = kernel_value(k, wp.sqrt(r2)) * c.mass / b4[3]
+                    s += w
+                    sp += w * tait_pressure(b4[3] / eps[j], c.rho0, c.B, c.gamma)
     fraction[i] = s
     if s > 0.0:
         pressure[i] = sp / s

@@ -4,53 +4,11 @@ Conventions: r_ab = r_a - r_b, v_ab = v_a - v_b; the kernel support is h (W = 0 
 r >= h); the smoothing length of the usual "2h" notation is h_s = h/2. With the Wendland
 C2 kernel grad_a W(r_ab) = F(r) r_ab, where F < 0 is returned by :func:`kernel_gradient_factor`.
 """
-import math
-
 import warp as wp
 
+from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value
+
 wp.set_module_options({"enable_backward": False})
-
-
-@wp.struct
-class KernelConstants:
-    """Wendland C2 constants for support h (m): hoisted out of the pair loops."""
-
-    h: float  #: support, m
-    h2: float  #: h^2, m^2
-    inv_h: float  #: 1/h, 1/m
-    w_norm: float  #: 21/(2 pi h^3), 1/m^3
-    grad_norm: float  #: -210/(pi h^5), 1/m^5
-
-
-def kernel_constants(h: float) -> KernelConstants:
-    k = KernelConstants()
-    k.h = h
-    k.h2 = h * h
-    k.inv_h = 1.0 / h
-    k.w_norm = 21.0 / (2.0 * math.pi * h**3)
-    k.grad_norm = -210.0 / (math.pi * h**5)
-    return k
-
-
-@wp.func
-def kernel_value(k: KernelConstants, r: float):
-    """Wendland C2 kernel W = 21/(2 pi h^3) (1-q)^4 (4q+1), q = r/h <= 1; r in m, W in 1/m^3."""
-    q = r * k.inv_h
-    if q >= 1.0:
-        return 0.0
-    a = 1.0 - q
-    a2 = a * a
-    return k.w_norm * a2 * a2 * (4.0 * q + 1.0)
-
-
-@wp.func
-def kernel_gradient_factor(k: KernelConstants, r: float):
-    """F(r) with grad_a W(r_ab) = F r_ab: F = -210/(pi h^5) (1-q)^3 (1/m^5), 0 for q >= 1."""
-    q = r * k.inv_h
-    if q >= 1.0:
-        return 0.0
-    a = 1.0 - q
-    return k.grad_norm * a * a * a
 
 
 @wp.func

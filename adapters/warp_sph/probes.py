@@ -61,7 +61,7 @@ class Probes:
         s.pack()
         if self.n_points:
             wp.launch(kp.interpolate_at_points, dim=self.n_points,
-                      inputs=[self.points, s.xr, st["kind"], st["eps"], s.cells.offsets, s.grid, s.kconst, s.const,
+                      inputs=[self.points, s.xr, st.kind, st.eps, s.cells.offsets, s.grid, s.kconst, s.const,
                               s.reach],
                       outputs=[self.fraction, self.pressure], device=s.device)
         frac, pres = self.fraction.numpy(), self.pressure.numpy()
@@ -69,7 +69,7 @@ class Probes:
         if self._front_rows:
             self.f_out.fill_(-1.0e30)
             wp.launch(kp.front_extent, dim=(s.n, len(self._front_rows)),
-                      inputs=[st["x"], st["kind"], self.f_axis, self.f_ref, self.f_band, wp.vec3(*self.up)],
+                      inputs=[st.x, st.kind, self.f_axis, self.f_ref, self.f_band, wp.vec3(*self.up)],
                       outputs=[self.f_out], device=s.device)
             fronts = self.f_out.numpy()[:, 0]
         out = []

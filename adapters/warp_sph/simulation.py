@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sphdem.adapters.fluid_solver import ParticleKind
+
 from .geometry import pore_water_summary
 from .probes import Probes
 from .solver import SphSolver
@@ -35,11 +37,11 @@ class FluidSimulation:
 
     def frame_blocks(self) -> dict:
         h = self.solver.host_arrays()
-        fluid = h["kind"] == 0
+        fluid = h["kind"] == ParticleKind.FLUID
         blocks = {"fluid": {"position": h["x"][fluid], "velocity": h["v"][fluid], "density": h["rho"][fluid],
                             "pressure": h["pressure"][fluid], "id": h["id"][fluid]}}
         if self.case.output.write_walls:
-            w = h["kind"] == 1
+            w = h["kind"] == ParticleKind.WALL
             blocks["walls"] = {"position": h["x"][w], "velocity": h["v"][w], "density": h["rho"][w],
                                "pressure": h["pressure"][w], "id": h["id"][w],
                                "wall": self.solver.wall_of_id[h["id"][w]]}
@@ -54,7 +56,7 @@ class FluidSimulation:
         """Probes, fluid kinetic energy (J), fastest fluid particle (m/s), mass moved by each pump (kg)."""
         vals = self.probes.values()
         s = self.solver
-        v = s.state["v"].numpy()[s.state["kind"].numpy() == 0]
+        v = s.state.v.numpy()[s.state.kind.numpy() == ParticleKind.FLUID]
         v2 = np.einsum("ij,ij->i", v, v)
         vals += [0.5 * s.params.mass * float(v2.sum()), float(np.sqrt(v2.max())) if len(v2) else 0.0]
         vals += list(s.recycled() * s.params.mass)

@@ -19,7 +19,7 @@ def run(tmp_path: Path, device: str, model: str, skin: float, graph: bool):
     try:
         sim.advance(0.004)  # 160 steps: the first exchange interval eager, then recorded and replayed
         h = sim.solver.host_arrays()
-        return h["x"], h["rho"], sim.dem.positions().numpy(), sim._graph is not None
+        return h["x"], h["rho"], sim.dem.positions().numpy(), sim.stepper.graph is not None
     finally:
         sim.close()
 

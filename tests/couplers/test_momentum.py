@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sphdem.adapters.dem_build import build_particles
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.case import loads
 from sphdem.couplers.simulation import CoupledSimulation
 
@@ -54,8 +55,8 @@ end_time = 0.005
 
 def momenta(sim, mass_dem):
     s = sim.solver
-    fluid = s.state["kind"].numpy() == 0
-    p_f = s.params.mass * s.state["v"].numpy()[fluid].astype(float).sum(axis=0)
+    fluid = s.state.kind.numpy() == ParticleKind.FLUID
+    p_f = s.params.mass * s.state.v.numpy()[fluid].astype(float).sum(axis=0)
     p_d = (mass_dem[:, None] * sim.dem.velocities().numpy().astype(float)).sum(axis=0)
     return p_f, p_d, s.params.mass * fluid.sum() + mass_dem.sum()
 

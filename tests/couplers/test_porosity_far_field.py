@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.case import loads
 from sphdem.couplers.simulation import CoupledSimulation
 
@@ -58,9 +59,9 @@ def test_porosity_matches_brute_force_everywhere(tmp_path: Path):
     sim = CoupledSimulation(case, "cpu", tmp_path)
     try:
         s = sim.solver.state
-        fluid = s["kind"].numpy() == 0
-        x = s["x"].numpy()[fluid].astype(float)
-        eps = s["eps"].numpy()[fluid]
+        fluid = s.kind.numpy() == ParticleKind.FLUID
+        x = s.x.numpy()[fluid].astype(float)
+        eps = s.eps.numpy()[fluid]
         xs = sim.dem.positions().numpy().astype(float)
         vol = 4.0 / 3.0 * np.pi * 0.001**3
     finally:

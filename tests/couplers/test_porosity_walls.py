@@ -4,6 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.case import loads
 from sphdem.couplers.coupler import mirror_planes
 from sphdem.couplers.simulation import CoupledSimulation
@@ -59,9 +60,9 @@ def _porosity_by_y(tmp_path: Path, periodic: str, open_faces: str, smoothing: st
     sim = CoupledSimulation(case, "cpu", tmp_path)
     try:
         s = sim.solver.state
-        fluid = s["kind"].numpy() == 0
-        x = s["x"].numpy()[fluid]
-        eps = s["eps"].numpy()[fluid]
+        fluid = s.kind.numpy() == ParticleKind.FLUID
+        x = s.x.numpy()[fluid]
+        eps = s.eps.numpy()[fluid]
         # away from the x and z faces (imaged, not under test) so only y varies
         core = np.all((x[:, [0, 2]] > 0.008) & (x[:, [0, 2]] < 0.022), axis=1)
         near = core & ((x[:, 1] < 0.003) | (x[:, 1] > 0.027))
@@ -102,7 +103,7 @@ def test_shepard_smoothing_keeps_the_mean_and_lowers_the_noise(tmp_path: Path):
         sim = CoupledSimulation(case, "cpu", tmp_path / smoothing)
         try:
             s = sim.solver.state
-            eps = s["eps"].numpy()[s["kind"].numpy() == 0]
+            eps = s.eps.numpy()[s.kind.numpy() == ParticleKind.FLUID]
             stats[smoothing] = (eps.mean(), eps.std())
         finally:
             sim.close()

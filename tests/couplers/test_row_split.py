@@ -1,8 +1,8 @@
 """The sphere-side sums give the same forces whether one thread or one per cell row sums them."""
+import math
 from pathlib import Path
 
 import numpy as np
-import warp as wp
 
 from sphdem.case import loads
 from sphdem.couplers.simulation import CoupledSimulation
@@ -17,14 +17,9 @@ def forces_after_a_step(tmp_path: Path, threads_per_sphere: int) -> tuple[np.nda
     sim = CoupledSimulation(loads(FLOWING, str(tmp_path / "c.toml")), "cpu", tmp_path / str(threads_per_sphere))
     try:
         c = sim.coupler
-        if threads_per_sphere > 1:  # as on a GPU: a thread per cell row
-            c.threads_per_sphere = (2 * c.reach + 1) ** 2
-            n = max(1, c.n_dem)
-            c.part4 = wp.zeros((n, c.threads_per_sphere), dtype=wp.vec4, device="cpu")
-            c.part_rho = wp.zeros((n, c.threads_per_sphere), dtype=float, device="cpu")
-            c.part3 = wp.zeros((n, c.threads_per_sphere), dtype=wp.vec3, device="cpu")
-        sim.solver.until_d.fill_(1.0e30)
-        sim.solver.step()
+        c.split_sphere_sums(threads_per_sphere)
+        sim.solver.end_steps_at(math.inf)
+        sim.stepper.step(0)
         return c.fd.numpy()[: c.n_dem].copy(), c.fp.numpy()[: c.n_dem].copy()
     finally:
         sim.close()
@@ -32,7 +27,7 @@ def forces_after_a_step(tmp_path: Path, threads_per_sphere: int) -> tuple[np.nda
 
 def test_row_split_matches_one_thread_per_sphere(tmp_path: Path):
     fd1, fp1 = forces_after_a_step(tmp_path, 1)
-    fdr, fpr = forces_after_a_step(tmp_path, 25)
+    fdr, fpr = forces_after_a_step(tmp_path, 25)  # as on a GPU: a thread per cell row
     assert np.abs(fd1).max() > 0 and np.abs(fp1).max() > 0
     assert np.abs(fdr - fd1).max() <= 1e-5 * np.abs(fd1).max()
     assert np.abs(fpr - fp1).max() <= 1e-5 * np.abs(fp1).max()

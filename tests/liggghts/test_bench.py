@@ -5,7 +5,7 @@ import argparse
 
 import pytest
 
-from sphdem.adapters.liggghts import bench
+from sphdem.benches import liggghts as bench
 
 pytestmark = pytest.mark.liggghts
 

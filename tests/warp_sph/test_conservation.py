@@ -1,8 +1,6 @@
 """Pair forces conserve momentum: the interaction pass sums to zero total force."""
 import numpy as np
-import warp as wp
 
-from sphdem.adapters.warp_sph import kernels_integrate as ki
 from sphdem.adapters.warp_sph.solver import SphSolver
 from sphdem.case import loads
 
@@ -32,13 +30,12 @@ def perturbed_solver(device, diffusion):
     s = SphSolver(loads(CASE.format(diffusion=diffusion)), device)
     rng = np.random.default_rng(11)
     st = s.state
-    x = st["x"].numpy() + rng.normal(0, 0.002, (s.n, 3)).astype(np.float32)
-    st["x"].assign(np.mod(x, 0.12).astype(np.float32))
-    st["v"].assign(rng.normal(0, 0.3, (s.n, 3)).astype(np.float32))
-    st["rho"].assign((1000 + rng.normal(0, 3, s.n)).astype(np.float32))
+    x = st.x.numpy() + rng.normal(0, 0.002, (s.n, 3)).astype(np.float32)
+    st.x.assign(np.mod(x, 0.12).astype(np.float32))
+    st.v.assign(rng.normal(0, 0.3, (s.n, 3)).astype(np.float32))
+    st.rho.assign((1000 + rng.normal(0, 3, s.n)).astype(np.float32))
     s.sort()
-    s.pack()
-    s.interact(want_stats=False)
+    s.interact(0)  # the first pass of a step, on the state as it is
     return s
 
 
@@ -57,11 +54,10 @@ def test_total_force_vanishes_and_mass_is_conserved(device):
 def test_diffusion_conserves_total_volume_change(device):
     # with v = 0 only diffusion acts; sum_a V_a drho_a = 0 for the symmetric Molteni form
     s = perturbed_solver(device, "molteni")
-    s.state["v"].zero_()
+    s.state.v.zero_()
     st = s.state
-    s.pack()
-    s.interact(want_stats=False)
-    rho = st["rho"].numpy().astype(float)
+    s.interact(0)
+    rho = st.rho.numpy().astype(float)
     drho = s.drho.numpy().astype(float)
     weighted = np.sum(drho / rho)
     assert abs(weighted) < 1e-4 * np.sum(np.abs(drho / rho))

@@ -5,17 +5,18 @@ import numpy as np
 import pytest
 import warp as wp
 
+from sphdem.adapters.neighbours import wendland
 from sphdem.adapters.warp_sph import laws
 
 wp.set_module_options({"enable_backward": False})
 
 
 @wp.kernel
-def eval_kernel(r: wp.array(dtype=float), k: laws.KernelConstants, w: wp.array(dtype=float),
+def eval_kernel(r: wp.array(dtype=float), k: wendland.KernelConstants, w: wp.array(dtype=float),
                 f: wp.array(dtype=float)):
     i = wp.tid()
-    w[i] = laws.kernel_value(k, r[i])
-    f[i] = laws.kernel_gradient_factor(k, r[i])
+    w[i] = wendland.kernel_value(k, r[i])
+    f[i] = wendland.kernel_gradient_factor(k, r[i])
 
 
 @wp.kernel
@@ -47,7 +48,7 @@ def eval_pressure_forms(m: float, rho_a: float, rho_b: float, p_a: float, p_b: f
 
 
 @wp.kernel
-def eval_pinned_gradient(k: laws.KernelConstants, x: wp.array(dtype=wp.vec3), m: wp.array(dtype=float),
+def eval_pinned_gradient(k: wendland.KernelConstants, x: wp.array(dtype=wp.vec3), m: wp.array(dtype=float),
                          rho: wp.array(dtype=float), p: wp.array(dtype=float), out: wp.array(dtype=wp.vec3)):
     # particle 0 against all others: the symmetric sum, the difference sum, the corrected one, and the
     # symmetric sum relative to the neighbours' kernel-weighted mean pressure
@@ -58,7 +59,7 @@ def eval_pinned_gradient(k: laws.KernelConstants, x: wp.array(dtype=wp.vec3), m:
     moment = wp.mat33(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for j in range(1, x.shape[0]):
         d = x[0] - x[j]
-        F = laws.kernel_gradient_factor(k, wp.length(d))
+        F = wendland.kernel_gradient_factor(k, wp.length(d))
         sym += laws.pressure_acceleration(m[j], p[0] / (rho[0] * rho[0]), p[j] / (rho[j] * rho[j]), F, d)
         dif += laws.pressure_acceleration_difference(m[j], p[0] / rho[0], p[j] / rho[j], 1.0 / rho[0],
                                                      1.0 / rho[j], F, d)
@@ -75,7 +76,7 @@ def kernel_on(device, h, r):
     r_w = wp.array(np.asarray(r, dtype=np.float32), device=device)
     w = wp.zeros(len(r), dtype=float, device=device)
     f = wp.zeros(len(r), dtype=float, device=device)
-    wp.launch(eval_kernel, dim=len(r), inputs=[r_w, laws.kernel_constants(h)], outputs=[w, f], device=device)
+    wp.launch(eval_kernel, dim=len(r), inputs=[r_w, wendland.kernel_constants(h)], outputs=[w, f], device=device)
     return w.numpy().astype(float), f.numpy().astype(float)
 
 
@@ -205,7 +206,7 @@ def test_pinned_pressure_gradient_is_exact_for_hydrostatics_in_a_disordered_neig
     p = p0 + rho0 * g * (1.0 - x[:, 2])
     out = wp.zeros(4, dtype=wp.vec3, device=device)
     wp.launch(eval_pinned_gradient, dim=1,
-              inputs=[laws.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
+              inputs=[wendland.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
                       wp.array((rho * vol).astype(np.float32), device=device),
                       wp.array(rho.astype(np.float32), device=device), wp.array(p.astype(np.float32), device=device)],
               outputs=[out], device=device)
@@ -219,7 +220,7 @@ def test_pinned_pressure_gradient_is_exact_for_hydrostatics_in_a_disordered_neig
 def pinned_forms(device, x, vol, rho, p, h):
     out = wp.zeros(4, dtype=wp.vec3, device=device)
     wp.launch(eval_pinned_gradient, dim=1,
-              inputs=[laws.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
+              inputs=[wendland.kernel_constants(h), wp.array(x.astype(np.float32), dtype=wp.vec3, device=device),
                       wp.array((rho * vol).astype(np.float32), device=device),
                       wp.array(rho.astype(np.float32), device=device), wp.array(p.astype(np.float32), device=device)],
               outputs=[out], device=device)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from sphdem.adapters.warp_sph.grid import CellList, make_grid
+from sphdem.adapters.neighbours.cell_list import CellList, make_grid
 
 
 @pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True), (True, True, True)])

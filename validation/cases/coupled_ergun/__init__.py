@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
@@ -42,9 +43,9 @@ def measure(case, device: str, work: Path, U: float, engine: str) -> dict:
     try:
         sim.advance(c.run.end_time)
         s = sim.solver
-        fluid = s.state["kind"].numpy() == 0
-        eps = s.state["eps"].numpy()[fluid].astype(float)
-        v = s.state["v"].numpy()[fluid][:, 0].astype(float)
+        fluid = s.state.kind.numpy() == ParticleKind.FLUID
+        eps = s.state.eps.numpy()[fluid].astype(float)
+        v = s.state.v.numpy()[fluid][:, 0].astype(float)
         fluid_mass = s.params.mass * int(fluid.sum())
     finally:
         sim.close()

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
@@ -43,10 +44,10 @@ POROSITY = 1.0 - np.pi / 6.0
 
 def _state(sim):
     s = sim.solver
-    fluid = s.state["kind"].numpy() == 0
-    rho = s.state["rho"].numpy()[fluid].astype(float)
-    eps = s.state["eps"].numpy()[fluid].astype(float)
-    vz = s.state["v"].numpy()[fluid][:, 2].astype(float)
+    fluid = s.state.kind.numpy() == ParticleKind.FLUID
+    rho = s.state.rho.numpy()[fluid].astype(float)
+    eps = s.state.eps.numpy()[fluid].astype(float)
+    vz = s.state.v.numpy()[fluid][:, 2].astype(float)
     volume = s.params.mass * eps / rho  # the intrinsic volume m / rho each particle fills
     z_bed = float(sim.dem.positions().numpy()[:, 2].astype(float).mean())
     return s.params.mass * int(fluid.sum()), volume, vz, z_bed

@@ -1,19 +1,21 @@
 """Cell-grid geometry as Warp functions: which cells, which index ranges, minimal image.
 
-Used by every kernel that sums over neighbours (SPH forces, probes, coupling), so the
+Every kernel that sums over neighbours (SPH passes, probes, the coupling's sums over fluid
+particles and over spheres) walks the cells around a point through one helper, so the
 neighbour loop is written once:
 
     c = cell_coord(g, xa); f = cell_fraction(g, xa, c)
-    for dz in range(-reach, reach + 1):
-        for dy in range(-reach, reach + 1):
-            for piece in range(2):
-                r = row_range(g, offsets, c, f, dy, dz, reach, piece, h2)
-                for j in range(r[0], r[1]): ...
+    for r in range(row_count(reach, pieces)):
+        rng = neighbour_row(g, offsets, c, f, r, reach, pieces, h2)
+        for j in range(rng[0], rng[1]): ...
 
-A row (fixed dy, dz) is pruned when its cells lie farther than h from the particle in y-z,
-and its end cells along x are dropped when they lie farther than h, so the candidates
-approach the support sphere as cells shrink (reach 2 = cells of h/2). With a skin (particles
-sorted a few steps ago, each moved less than the skin since) the pruning distance is h + skin.
+A row is the x-run of cells at one (dy, dz) offset (rows in order of dz, then dy, then piece,
+so every sum adds its terms in a fixed order). A row is pruned when its cells lie farther than
+h from the point in y-z, and its end cells along x are dropped when they lie farther than h,
+so the candidates approach the support sphere as cells shrink (reach 2 = cells of h/2). With a
+skin (particles sorted a few steps ago, each moved less than the skin since) the pruning
+distance is h + skin. ``pieces`` is 2 on grids periodic in x, where a row may wrap round and
+split in two, else 1.
 """
 import warp as wp
 
@@ -145,6 +147,24 @@ def row_range(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec
         return empty
     base = nx * (cy + g.dims[1] * cz)
     return wp.vec2i(offsets[base + x0], offsets[base + x1 + 1])
+
+
+@wp.func
+def row_count(reach: int, pieces: int):
+    """Rows (x-runs of cells, each in up to ``pieces`` index ranges) a neighbour walk visits."""
+    side = 2 * reach + 1
+    return side * side * pieces
+
+
+@wp.func
+def neighbour_row(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec3, r: int, reach: int,
+                  pieces: int, h2: float):
+    """Sorted-index range [start, end) of row r (0 <= r < row_count) of the walk around a point in
+    cell c at fractions f; rows run over dz, then dy, then the piece of a wrapped row."""
+    side = 2 * reach + 1
+    piece = r % pieces
+    row = r // pieces
+    return row_range(g, offsets, c, f, row % side - reach, row // side - reach, reach, piece, h2)
 
 
 @wp.func

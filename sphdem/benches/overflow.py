@@ -13,11 +13,13 @@ from pathlib import Path
 import warp as wp
 
 from sphdem.case import load
-from sphdem.couplers.bench import graph_modes, time_case
 from sphdem.errors import CaseError
+from sphdem.validation.cases import overflow as overflow_case
 from sphdem.validation.runs import variant
 
-DEFAULT = Path(__file__).parent / "coarse" / "overflow_coarse_permeable.toml"
+from .coupled import graph_modes, time_case
+
+DEFAULT = Path(overflow_case.__file__).parent / "coarse" / "overflow_coarse_permeable.toml"
 
 
 def add_arguments(parser):

@@ -7,20 +7,19 @@ with synchronised timers on a separate pass. Speed is shown here, never in timed
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
-import numpy as np
 import warp as wp
 
+from sphdem.adapters.fluid_solver import ParticleKind
+from sphdem.adapters.warp_sph.geometry import build
+from sphdem.adapters.warp_sph.parameters import derive
+from sphdem.adapters.warp_sph.solver import SphSolver
 from sphdem.case import load
 from sphdem.timing import ms_per_call
 
-from . import kernels_integrate as ki
-from .geometry import build
-from .parameters import derive
-from .solver import SphSolver
-
-CASE = Path(__file__).parent / "benchmarks" / "gpusph_dambreak3d.toml"
+CASE = Path(__file__).parent / "gpusph_dambreak3d.toml"
 SIZES = {"1M": 0.0058, "4M": 0.0034}
 
 
@@ -39,7 +38,7 @@ def add_arguments(parser):
 
 def measure(case, device: str, reach: int, steps: int, graph: bool, particles) -> dict:
     s = SphSolver(case, device, reach=reach, particles=particles)
-    s.until_d.fill_(1.0e9)
+    s.end_steps_at(math.inf)
     for _ in range(3):  # compile and warm up
         s.step()
     wp.synchronize_device(device)
@@ -54,10 +53,10 @@ def measure(case, device: str, reach: int, steps: int, graph: bool, particles) -
     st = s.state
     t_sort = ms_per_call(device, s.sort, 5) * 1e-3
     s.pack()
-    t_int = ms_per_call(device, lambda: s.interact(False), 5) * 1e-3
+    t_int = ms_per_call(device, lambda: s.interact(1), 5) * 1e-3  # a pass of the packed state
     passes = 2 if case.sph.integrator == "symplectic" else 1
-    fluid = st["kind"].numpy() == 0
-    neigh = s.cells.neighbour_counts(st["x"], s.params.support, reach)[fluid].mean()
+    fluid = st.kind.numpy() == ParticleKind.FLUID
+    neigh = s.cells.neighbour_counts(st.x, s.params.support, reach)[fluid].mean()
     return {"n": s.n, "neighbours": float(neigh), "ms": ms, "sort_ms": 1e3 * t_sort,
             "interact_ms": 1e3 * t_int * passes, "passes": passes}
 

@@ -1,6 +1,6 @@
 """``sphdem bench coupled``: the SPH step alone vs the coupled step, and where the time goes.
 
-The GPUSPH-matched dam break (adapters/warp_sph/benchmarks) with a permeable bed of DEM spheres
+The GPUSPH-matched dam break (``sphdem bench sph``'s case) with a permeable bed of DEM spheres
 on the tank floor under the water column: ~1 M SPH and ~50 k DEM particles at the default
 sizes. The bed is submerged from the start, so every sphere, and the fluid in and above the
 bed, does its full coupling work in the timed steps (a bed downstream of the column stays dry
@@ -9,21 +9,22 @@ while they run). Each phase is timed on its own with device synchronisation.
 from __future__ import annotations
 
 import dataclasses
+import math
 import shutil
 import tempfile
 from pathlib import Path
 
 import warp as wp
 
-from sphdem.timing import ms_per_call
-
 from sphdem.adapters.dem_case import Dem, DemMaterial, DemSpheres
-from sphdem.adapters.warp_sph.bench import CASE as SPH_CASE
 from sphdem.adapters.warp_sph.solver import SphSolver
 from sphdem.case import load
+from sphdem.couplers.case import Coupling
+from sphdem.couplers.simulation import CoupledSimulation
+from sphdem.couplers.step import CoupledStep
+from sphdem.timing import ms_per_call
 
-from .case import Coupling
-from .simulation import CoupledSimulation
+from .sph import CASE as SPH_CASE
 
 
 def add_arguments(parser):
@@ -61,15 +62,35 @@ def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1, grap
 def sph_alone(case, device: str, steps: int, graph: bool) -> tuple[float, int]:
     """ms per step of the SPH solver alone on the same fluid, and its particle count."""
     s = SphSolver(dataclasses.replace(case, dem=None, coupling=None), device)
-    s.until_d.fill_(1.0e30)
+    s.end_steps_at(math.inf)
     s.step()
     step = s.step
     if graph:
-        s.sort_in_place = True  # as in the coupled graph
         with wp.ScopedCapture(device=device) as capture:
             s.step()
         step = lambda: wp.capture_launch(capture.graph)  # noqa: E731
     return ms_per_call(device, step, steps), s.n
+
+
+class FluidPhasesSkipped:
+    """A fluid solver whose own phases do nothing: the coupled sequence over it runs the coupler's
+    phases alone, on the fluid's current state."""
+
+    def __init__(self, fluid):
+        self.fluid = fluid
+        self.device, self.passes = fluid.device, fluid.passes
+
+    def sort_if_due(self) -> None:
+        pass
+
+    def interact(self, p: int, restart_pressure_sum: bool = True) -> None:
+        pass
+
+    def integrate(self, p: int) -> None:
+        pass
+
+    def advance_clock(self) -> None:
+        pass
 
 
 def graph_modes(arg: str, device: str) -> list[bool]:
@@ -95,33 +116,26 @@ def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int
     """ms per SPH step of a coupled simulation's step and of its parts, each timed on its own.
 
     ``step``: the whole coupled step (one exchange interval divided by its SPH steps, replayed
-    as a CUDA graph where [coupling].cuda_graph says so); ``coupler``: the coupler's kernels (before_forces and
-    after_pass of every pass, over the steps of an interval); ``exchange``: forces to the engine
-    and positions/velocities back, ``dem``: the engine's DEM steps, both per SPH step (an
-    exchange serves steps_per_exchange).
+    as a CUDA graph where [coupling].cuda_graph says so); ``coupler``: the coupler's phases of an
+    interval alone (the coupled sequence run over the fluid with its own phases skipped);
+    ``exchange``: forces to the engine and positions/velocities back, ``dem``: the engine's DEM
+    steps, both per SPH step (an exchange serves steps_per_exchange).
     """
-    s, c, dem = sim.solver, sim.coupler, sim.dem
-    per = c.steps_per_exchange
-    s.until_d.fill_(1.0e30)
+    s, c, dem, stepper = sim.solver, sim.coupler, sim.dem, sim.stepper
+    per = stepper.per
+    s.end_steps_at(math.inf)
     for _ in range(2):  # modules loaded; with graph, the second interval records it
-        sim.exchange_interval()
+        stepper.interval()
     intervals = max(1, steps // per)
-    total = ms_per_call(device, sim.exchange_interval, intervals) / per
+    total = ms_per_call(device, stepper.interval, intervals) / per
     c.finish()
-
-    def coupler_kernels():
-        for k in range(per):
-            c._step_in_exchange = k
-            c.before_forces()
-            for p in range(s.passes):
-                c.after_pass(p)
-        c._step_in_exchange = 0
+    coupler_only = CoupledStep(FluidPhasesSkipped(s), c)
 
     def exchange():
         dem.set_external(c.force)
-        c._fetch()
+        c.receive_dem_data()
 
-    return {"step": total, "coupler": ms_per_call(device, coupler_kernels, max(1, part_calls // per)) / per,
+    return {"step": total, "coupler": ms_per_call(device, coupler_only.steps, max(1, part_calls // per)) / per,
             "exchange": ms_per_call(device, exchange, part_calls) / per,
             "dem": ms_per_call(device, lambda: (dem.step_begin(c.dem_steps), dem.step_end()), part_calls) / per}
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import warp as wp
 
-from . import kernels_grid as kg
+from . import kernels_cells as kc
 from .cells import Grid
 
 
@@ -60,14 +60,14 @@ class CellList:
     def build(self, x: wp.array, n: int) -> None:
         """Sort particles 0..n-1 by the cell of ``x`` and compute the cell offsets."""
         self.n = n
-        wp.launch(kg.cell_keys, dim=n, inputs=[x, self.grid], outputs=[self.keys, self.perm], device=self.device)
+        wp.launch(kc.cell_keys, dim=n, inputs=[x, self.grid], outputs=[self.keys, self.perm], device=self.device)
         wp.utils.radix_sort_pairs(self.keys, self.perm, n)
-        wp.launch(kg.cell_offsets, dim=self.ncells + 1, inputs=[self.keys, n], outputs=[self.offsets],
+        wp.launch(kc.cell_offsets, dim=self.ncells + 1, inputs=[self.keys, n], outputs=[self.offsets],
                   device=self.device)
 
     def neighbour_counts(self, x: wp.array, support: float, reach: int) -> np.ndarray:
         """Number of particles within the support of each particle (itself excluded); for benchmarks."""
         counts = wp.zeros(self.n, dtype=wp.int32, device=self.device)
-        wp.launch(kg.count_neighbours, dim=self.n, inputs=[x, self.offsets, self.grid, support * support, reach],
+        wp.launch(kc.count_neighbours, dim=self.n, inputs=[x, self.offsets, self.grid, support * support, reach],
                   outputs=[counts], device=self.device)
         return counts.numpy()

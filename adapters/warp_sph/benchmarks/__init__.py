@@ -1,1 +1,0 @@
-"""Benchmark case files (performance comparisons, not validation)."""
