@@ -6,8 +6,9 @@
   the DEM box, in triangles. A moving plane should move along its normal: its mesh is
   only as large as the box section at the start.
 - A box becomes a mesh of its faces (two triangles each), open faces left out.
-- An STL wall is read (ASCII or binary), scaled then offset as the case says, and written
-  again as ASCII STL for LIGGGHTS, so a bad file is reported before LIGGGHTS starts.
+- An STL wall is read through :mod:`sphdem.adapters.meshes` (ASCII or binary STL, or OBJ),
+  scaled then offset as the case says, and written again as ASCII STL for LIGGGHTS, so a bad
+  file is reported before LIGGGHTS starts.
 
 A wall with a velocity history moves with ``fix move/mesh ... linear/variable``: its
 velocity is an equal-style variable, piecewise linear in time as the table says, taken
@@ -16,43 +17,15 @@ at the middle of each step (exact displacement on every linear stretch of the ta
 from __future__ import annotations
 
 import itertools
-import struct
 from pathlib import Path
 
 import numpy as np
 
 from sphdem.errors import CaseError
 
+from ..meshes import wall_triangles
+
 AXES = "xyz"
-
-
-def read_stl(path: Path, key: str) -> np.ndarray:
-    """Triangles (n, 3, 3) of an ASCII or binary STL file; CaseError naming ``key`` if unreadable."""
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise CaseError(key, f"STL file {path} not found") from None
-    except OSError as e:
-        raise CaseError(key, f"cannot read STL file {path} ({e.strerror})") from None
-    tris = None
-    if len(data) >= 84:
-        (n,) = struct.unpack_from("<I", data, 80)
-        if n > 0 and len(data) == 84 + 50 * n:
-            rec = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
-                                count=n, offset=84)
-            tris = rec["v"].astype(np.float64)
-    if tris is None:
-        text = data.decode("ascii", "replace")
-        verts = [line.split()[1:4] for line in text.splitlines() if line.strip().startswith("vertex")]
-        try:
-            tris = np.array(verts, dtype=np.float64).reshape(-1, 3, 3)
-        except ValueError:
-            tris = np.zeros((0, 3, 3))
-    if len(tris) == 0:
-        raise CaseError(key, f"{path} holds no triangles (not an STL file?)")
-    if not np.all(np.isfinite(tris)):
-        raise CaseError(key, f"{path} has non-finite vertex coordinates")
-    return tris
 
 
 def write_stl(path: Path, tris: np.ndarray, name: str) -> None:
@@ -186,7 +159,7 @@ def wall_commands(spec, wall_type: dict[int, int], lo, hi, base_dir: Path, work_
             if len(tris) == 0:
                 raise CaseError(f"{key}.open", "every face of the box is open: no wall left")
         else:
-            tris = read_stl(base_dir / w.file, f"{key}.file") * w.scale + np.asarray(w.offset)
+            tris = wall_triangles(w, base_dir, f"{key}.file")
         tris = drop_periodic_faces(tris, lo, hi, periodic)
         if len(tris) == 0:
             raise CaseError(key, "every face of this wall lies in a periodic boundary plane: no wall left")

@@ -1,4 +1,4 @@
-"""Walls of Warp DEM on the host: planes, box faces and STL triangle meshes, and their motion.
+"""Walls of Warp DEM on the host: planes, box faces and triangle meshes from files, and their motion.
 
 Every ``[[dem.walls]]`` entry becomes plane primitives (a plane is one, a box up to six
 inward-facing ones) or one triangle mesh. Contacts are keyed per primitive: plane ``p`` has
@@ -8,7 +8,6 @@ piecewise-linear velocity.
 """
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import numpy as np
 from sphdem.errors import CaseError
 
 from ..dem_case import FACE_NORMALS
+from ..meshes import wall_triangles
 from .constants import FLAT_COS
 
 #: two mesh faces meeting at less than this angle (~0.8 deg) form a flat (inactive) edge
@@ -117,10 +117,7 @@ def build_walls(spec, base_dir: Path, path: str = "dem.walls") -> WallSet:
                 n[axis] = sign
                 _add_plane(ws, lo if sign > 0 else hi, n, i, mat, f"{name}:{face}")
         else:
-            file = Path(w.file)
-            if not file.is_absolute():
-                file = base_dir / file
-            tris = read_stl(file, f"{path}[{i}].file") * w.scale + np.asarray(w.offset, dtype=float)
+            tris = wall_triangles(w, base_dir, f"{path}[{i}].file")
             ws.meshes.append(weld(tris, f"{path}[{i}].file"))
             ws.mesh_wall.append(i)
             ws.mesh_material.append(mat)
@@ -133,35 +130,6 @@ def _add_plane(ws: WallSet, point, normal, wall: int, mat: int, label: str) -> N
     ws.plane_wall.append(wall)
     ws.plane_material.append(mat)
     ws.plane_label.append(label)
-
-
-def read_stl(path: Path, key: str) -> np.ndarray:
-    """Triangles (nt, 3, 3) of a binary or ASCII STL file, in the file's units."""
-    try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise CaseError(key, f"cannot read STL file {path}: {e.strerror or e}") from None
-    if len(data) >= 84:
-        count = struct.unpack("<I", data[80:84])[0]
-        if len(data) == 84 + 50 * count and count > 0:
-            rec = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
-                                count=count, offset=84)
-            return rec["v"].astype(float)
-    try:
-        text = data.decode("ascii")
-    except UnicodeDecodeError:
-        raise CaseError(key, f"{path} is neither a binary nor an ASCII STL file") from None
-    verts = []
-    for line in text.splitlines():
-        parts = line.split()
-        if parts and parts[0] == "vertex":
-            try:
-                verts.append([float(c) for c in parts[1:4]])
-            except ValueError:
-                raise CaseError(key, f"{path}: bad vertex line {line.strip()!r}") from None
-    if not verts or len(verts) % 3:
-        raise CaseError(key, f"{path}: no triangles found (expected 'vertex x y z' lines in facets)")
-    return np.asarray(verts, dtype=float).reshape(-1, 3, 3)
 
 
 def weld(tris: np.ndarray, key: str) -> TriMesh:
@@ -199,16 +167,3 @@ def weld(tris: np.ndarray, key: str) -> TriMesh:
     return TriMesh(vertices, triangles, tri_edges, edge_vertices.astype(np.int32), edge_active, vertex_active,
                    normals)
 
-
-def write_stl(path: Path, tris: np.ndarray) -> None:
-    """Write triangles (nt, 3, 3) as a binary STL (used by tests and case generators)."""
-    tris = np.asarray(tris, dtype=np.float32)
-    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-30)[:, None]
-    rec = np.zeros(len(tris), dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
-    rec["n"] = n
-    rec["v"] = tris
-    with open(path, "wb") as f:
-        f.write(b"sphdem STL".ljust(80, b" "))
-        f.write(struct.pack("<I", len(tris)))
-        f.write(rec.tobytes())

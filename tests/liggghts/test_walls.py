@@ -96,6 +96,31 @@ def test_faces_in_a_periodic_boundary_plane_are_dropped():
     assert len(drop_periodic_faces(box_faces([4.0, 0.5, 0.0], [6.0, 1.5, 3.0], []), lo, hi, ["y"])) == 12
 
 
+def test_committed_caisson_reaches_liggghts_as_its_facets_less_the_periodic_sides(tmp_path):
+    # the mesh file LIGGGHTS reads is the case's STL read through meshio, scaled, offset and
+    # stripped of the faces in the periodic planes y = 0 and y = width, facet order kept
+    from sphdem.adapters.liggghts.walls import wall_commands
+    from sphdem.adapters.meshes import read_triangles
+    from sphdem.case import load
+    from sphdem.validation.cases.overflow import COARSE_DIR
+    from sphdem.validation.cases.overflow.layout import COARSE
+    from sphdem.validation.cases.overflow.meshes import caisson_triangles
+
+    case = load(COARSE_DIR / "overflow_coarse_permeable.toml")
+    (caisson,) = [w for w in case.dem.walls if w.type == "stl"]
+    lo, hi = np.array(case.domain.min), np.array(case.domain.max)
+    for scale, offset in ((1.0, (0.0, 0.0, 0.0)), (0.5, (0.25, 0.5, -0.125))):
+        spec = dataclasses.replace(case.dem, walls=[dataclasses.replace(caisson, scale=scale, offset=offset)])
+        cmds = wall_commands(spec, {"rock": 1}, lo, hi, COARSE_DIR, tmp_path, "hertz", 0, 0.0, ["y"])
+        assert f"fix sphdem_mesh0 all mesh/surface file {tmp_path / 'wall0.stl'} type 1" in cmds
+        facets = np.vectorize(lambda c: float(f"{c:.9g}"))(caisson_triangles(COARSE))  # the file's 9 digits
+        facets = facets * scale + np.array(offset)
+        y = facets[:, :, 1]
+        sides = np.all(y == lo[1], axis=1) | np.all(y == hi[1], axis=1)
+        assert sides.sum() == (4 if scale == 1.0 else 0)  # only the full-width caisson has faces there
+        assert read_triangles(tmp_path / "wall0.stl", "k").tobytes() == facets[~sides].tobytes()
+
+
 def test_axes_closed_by_plane_walls_are_not_periodic_for_liggghts():
     # as on Warp DEM: no contact reaches across DEM walls standing on both faces of a periodic axis
     from pathlib import Path

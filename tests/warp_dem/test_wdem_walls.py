@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import math
 
+import meshio
 import numpy as np
 import pytest
 from wdem_helpers import case, plane, sphere
 
+from sphdem.adapters.meshes import read_triangles
 from sphdem.adapters.warp_dem.engine import WarpDem
-from sphdem.adapters.warp_dem.walls import read_stl, weld, write_stl
+from sphdem.adapters.warp_dem.walls import weld
 from sphdem.errors import CaseError
 
 R = 0.36
@@ -25,6 +27,13 @@ def grid_square(half: float, n: int, z: float = 0.0) -> np.ndarray:
             c, d = (xs[i + 1], xs[j + 1], z), (xs[i], xs[j + 1], z)
             tris += [[a, b, c], [a, c, d]]
     return np.array(tris)
+
+
+def write_stl(path, tris) -> None:
+    """The triangles (n, 3, 3) as a binary STL file (float32 coordinates; the normals, unread, are zero)."""
+    tris = np.asarray(tris, dtype=float)
+    meshio.write_points_cells(path, tris.reshape(-1, 3), [("triangle", np.arange(3 * len(tris)).reshape(-1, 3))],
+                              cell_data={"facet_normals": [np.zeros((len(tris), 3))]}, binary=True)
 
 
 def stl_wall(path) -> str:
@@ -105,20 +114,34 @@ max = [1.0, 1.0, 2.0]
     assert set(forces) == {f"box:{s}{a}" for s in "-+" for a in "xyz"} - {"box:+z"}  # open by default
 
 
-def test_stl_files_ascii_and_binary_and_errors(tmp_path):
-    tris = grid_square(1.0, 2)
-    write_stl(tmp_path / "b.stl", tris)
-    lines = ["solid s"] + [f"facet normal 0 0 1\nouter loop\n" + "".join(f"vertex {p[0]} {p[1]} {p[2]}\n" for p in t)
-                           + "endloop\nendfacet" for t in tris] + ["endsolid s"]
-    (tmp_path / "a.stl").write_text("\n".join(lines))
-    a, b = read_stl(tmp_path / "a.stl", "k"), read_stl(tmp_path / "b.stl", "k")
-    assert np.allclose(a, b, atol=1e-6) and a.shape == (8, 3, 3)
-    mesh = weld(a, "k")
+def test_committed_caisson_becomes_a_mesh_of_its_facets_in_file_order():
+    from sphdem.adapters.warp_dem.walls import build_walls
+    from sphdem.case import load
+    from sphdem.validation.cases.overflow import COARSE_DIR
+    from sphdem.validation.cases.overflow.layout import COARSE
+    from sphdem.validation.cases.overflow.meshes import caisson_triangles
+
+    case = load(COARSE_DIR / "overflow_coarse_permeable.toml")
+    walls = build_walls(case.dem, case.base_dir)
+    (mesh,) = walls.meshes
+    assert walls.names[walls.mesh_wall[0]] == "caisson"
+    facets = np.vectorize(lambda c: float(f"{c:.9g}"))(caisson_triangles(COARSE))  # the file's 9 digits
+    assert mesh.vertices[mesh.triangles].tobytes() == facets.tobytes()
+    assert len(mesh.vertices) == 8 and mesh.edge_active.sum() == 12  # a box: its 12 edges are creases
+
+
+def test_welded_flat_mesh_and_bad_files(tmp_path):
+    write_stl(tmp_path / "b.stl", grid_square(1.0, 2))
+    mesh = weld(read_triangles(tmp_path / "b.stl", "k"), "k")
     assert len(mesh.vertices) == 9 and len(mesh.edge_vertices) == 16
     assert mesh.edge_active.sum() == 8  # the boundary; interior edges of a flat mesh are inactive
     assert mesh.vertex_active.sum() == 8  # all but the centre vertex
-    (tmp_path / "bad.stl").write_bytes(b"\x00\xff" * 10)
-    with pytest.raises(CaseError, match="dem.walls.0..file"):
+    (tmp_path / "bad.stl").write_bytes(b"solid bad\n" + b"\x00\xff\n" * 40)
+    with pytest.raises(CaseError, match=r"dem\.walls\[0\]\.file: .*bad\.stl is not a readable STL file"):
         WarpDem(case(stl_wall(tmp_path / "bad.stl")), "cpu")
-    with pytest.raises(CaseError, match="cannot read STL"):
+    with pytest.raises(CaseError, match=r"dem\.walls\[0\]\.file: STL file .*missing\.stl not found"):
         WarpDem(case(stl_wall(tmp_path / "missing.stl")), "cpu")
+    flat = [[(0, 0, 0), (1, 0, 0), (2, 0, 0)], [(0, 0, 0), (0, 0, 0), (0, 0, 1)]]
+    write_stl(tmp_path / "flat.stl", flat)
+    with pytest.raises(CaseError, match=r"dem\.walls\[0\]\.file: the mesh has no triangle of non-zero area"):
+        WarpDem(case(stl_wall(tmp_path / "flat.stl")), "cpu")

@@ -1,0 +1,72 @@
+"""Triangle surface meshes read from files through meshio: STL (ASCII or binary) and OBJ.
+
+The triangles come back as one float64 array (n, 3, 3) in the file's facet order, each
+facet's corners in the file's order. meshio's STL reader merges coincident corners into
+shared points (exact float equality); indexing those points by the cells gives back every
+corner bit for bit, except that a negative zero may come back as a positive zero (which
+adding a wall's offset makes positive anyway).
+
+Every way a file can be unusable (missing, unreadable, not of its format, no facets,
+non-triangle cells, non-finite coordinates) is one CaseError naming the case-file key.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import meshio
+import numpy as np
+
+from sphdem.errors import CaseError
+
+#: file suffix (lower case) -> (format named in messages, meshio reader); the reader is called
+#: directly because meshio.read prints a failed read and exits the process
+READERS = {".stl": ("STL", meshio.stl.read), ".obj": ("OBJ", meshio.obj.read)}
+
+
+def read_triangles(path: Path, key: str) -> np.ndarray:
+    """Triangles (n, 3, 3) of a surface mesh file, in the file's units; CaseError naming ``key`` if unusable."""
+    path = Path(path)
+    if path.suffix.lower() not in READERS:
+        known = ", ".join(READERS)
+        raise CaseError(key, f"{path}: unknown mesh format {path.suffix!r} (the file name must end in {known})")
+    fmt, read = READERS[path.suffix.lower()]
+    try:
+        with np.errstate(over="ignore"):  # meshio's binary STL size test overflows on text files
+            mesh = read(str(path))
+    except FileNotFoundError:
+        raise CaseError(key, f"{fmt} file {path} not found") from None
+    except OSError as e:
+        raise CaseError(key, f"cannot read {fmt} file {path} ({e.strerror or e})") from None
+    except (meshio.ReadError, ValueError) as e:  # a UnicodeDecodeError is a ValueError too
+        detail = f" ({e})" if str(e) else ""
+        raise CaseError(key, f"{path} is not a readable {fmt} file{detail}") from None
+    return _triangles(mesh, path, key, fmt)
+
+
+def _triangles(mesh: meshio.Mesh, path: Path, key: str, fmt: str) -> np.ndarray:
+    """The corners of every triangle cell of ``mesh``, block after block, checked."""
+    others = sorted({block.type for block in mesh.cells if block.type != "triangle"})
+    if others:
+        raise CaseError(key, f"{path} holds {', '.join(others)} cells: only triangles are read "
+                        "(triangulate the mesh)")
+    cells = [block.data for block in mesh.cells]
+    if sum(len(c) for c in cells) == 0:
+        raise CaseError(key, f"{path} holds no triangles (an empty mesh, or not an {fmt} file)")
+    corners = np.concatenate(cells)
+    points = np.asarray(mesh.points)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise CaseError(key, f"{path}: the points must have three coordinates each")
+    if corners.min() < 0 or corners.max() >= len(points):
+        raise CaseError(key, f"{path}: a facet refers to a point the file does not hold")
+    triangles = points[corners].astype(np.float64)
+    if not np.all(np.isfinite(triangles)):
+        raise CaseError(key, f"{path} has non-finite vertex coordinates")
+    return triangles
+
+
+def wall_triangles(wall, base_dir: Path, key: str) -> np.ndarray:
+    """Triangles (n, 3, 3) of an ``stl`` wall in m: the file's coordinates times ``scale``, plus ``offset``.
+
+    ``wall.file`` is relative to ``base_dir`` (the case file's folder) unless absolute.
+    """
+    return read_triangles(Path(base_dir) / wall.file, key) * wall.scale + np.asarray(wall.offset, dtype=float)
