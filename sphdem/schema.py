@@ -4,12 +4,16 @@ A section is a frozen dataclass whose fields are declared with :func:`key`, whic
 the documentation, unit and value check of the key. :func:`parse` turns a TOML table into
 that dataclass and reports the first problem as a :class:`~sphdem.errors.CaseError` that
 names the key path (``walls[2].min``) and the reason. The case-file reference in
-``docs/case-file.md`` is generated from the same declarations (``python -m sphdem.schema``),
+``docs/case-file.md`` is generated from the same declarations (``python -m sphdem.casedoc``),
 so documentation and parser cannot drift apart.
 
 Supported annotations: ``float``, ``int``, ``bool``, ``str``, ``Vec3``, ``list[float]``,
 ``list[list[float]]``, ``Literal[...]`` (a model family chosen by name), ``X | None``,
-a nested section and ``list[Section]`` (an array of tables).
+a nested section and ``list[Section]`` (an array of tables). Two declarations read from a
+registry that other packages extend, asked when a file is read or documented: a ``str`` key
+with ``choices`` (a name such as ``[dem].engine``, checked and documented like a
+``Literal``) and :func:`sections` (a group of sub-sections named by the registry, such as
+each DEM engine's own ``[dem.<engine>]``).
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ import math
 import types
 import typing
 from pathlib import Path
-from typing import Any, Callable, Literal, get_args, get_origin
+from typing import Any, Callable, Iterable, Literal, get_args, get_origin
 
 from .errors import CaseError
 
@@ -29,14 +33,25 @@ Check = Callable[[Any], "str | None"]
 
 
 def key(default: Any = dataclasses.MISSING, *, doc: str, unit: str = "", check: Check | None = None,
-        path: bool = False):
+        path: bool = False, choices: Callable[[], Iterable[str]] | None = None):
     """Declare one case-file key: its default (omit for a required key), doc, SI unit and check;
-    ``path``: a file name relative to the case file."""
-    meta = {"doc": doc, "unit": unit, "check": check, "path": path}
+    ``path``: a file name relative to the case file; ``choices``: the names a ``str`` key may take,
+    asked of a registry when the file is read (so packages can add names)."""
+    meta = {"doc": doc, "unit": unit, "check": check, "path": path, "choices": choices}
     if isinstance(default, (list, dict)):
         value = default
         return dataclasses.field(default_factory=lambda: type(value)(value), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
+
+
+def sections(classes: Callable[[], dict[str, type]]):
+    """Declare a group of optional sub-sections whose names and classes ``classes()`` gives, a registry
+    other packages extend (each DEM engine's options). Each is the sub-table of its name, a key of the
+    enclosing table (``[dem.warp_dem]``); absent ones take their defaults. The field holds all of them,
+    a dict name -> section. A class's ``summary`` (else its docstring's first line) is its row's
+    meaning in the reference."""
+    return dataclasses.field(default_factory=lambda: {name: cls() for name, cls in classes().items()},
+                             metadata={"sections": classes})
 
 
 def internal(default: Any = None):
@@ -93,12 +108,20 @@ def _toml(v) -> str:
     return repr(v) if isinstance(v, float) else str(v)
 
 
+def _one_of(choices) -> str:
+    return "one of " + ", ".join(repr(c) for c in choices)
+
+
+def _unknown_choice(path: str, value, choices) -> CaseError:
+    return CaseError(path, f"unknown choice {value!r}; choose " + _one_of(choices))
+
+
 def _type_name(tp) -> str:
     if tp == Vec3:
         return "[x, y, z] of numbers"
     origin = get_origin(tp)
     if origin is Literal:
-        return "one of " + ", ".join(repr(a) for a in get_args(tp))
+        return _one_of(get_args(tp))
     if origin in (typing.Union, types.UnionType):
         inner = [a for a in get_args(tp) if a is not type(None)]
         return _type_name(inner[0])
@@ -123,7 +146,7 @@ def _convert(tp, value, path: str):
     if origin is Literal:
         choices = get_args(tp)
         if value not in choices:
-            raise CaseError(path, f"unknown choice {value!r}; choose one of " + ", ".join(repr(c) for c in choices))
+            raise _unknown_choice(path, value, choices)
         return value
     if tp == Vec3:
         if not isinstance(value, list) or len(value) != 3 or not all(_is_number(c) for c in value):
@@ -175,22 +198,20 @@ def parse(cls, table: dict, path: str = ""):
     """
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    groups = {name: f.metadata["sections"]() for name, f in fields.items() if f.metadata.get("sections")}
     prefix = f"{path}." if path else ""
+    known = [k for name in fields for k in (groups[name] if name in groups else [name])]
     for name in table:
-        if name not in fields:
-            known = ", ".join(fields)
-            raise CaseError(f"{prefix}{name}", f"unknown key (known keys here: {known})")
+        if name not in known:
+            raise CaseError(f"{prefix}{name}", f"unknown key (known keys here: {', '.join(known)})")
     values = {}
     for name, f in fields.items():
         kpath = f"{prefix}{name}"
-        if name in table:
-            v = _convert(hints[name], table[name], kpath)
-            check = f.metadata.get("check")
-            if check is not None and v is not None:
-                reason = check(v)
-                if reason:
-                    raise CaseError(kpath, reason)
-            values[name] = v
+        if name in groups:
+            values[name] = {s: _convert(sc, table[s], f"{prefix}{s}") if s in table else sc()
+                            for s, sc in groups[name].items()}
+        elif name in table:
+            values[name] = _read(f, hints[name], table[name], kpath)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise CaseError(kpath, f"required key missing ({f.metadata.get('doc', '')})")
     obj = cls(**values)
@@ -198,6 +219,20 @@ def parse(cls, table: dict, path: str = ""):
     if validate is not None:
         validate(path)
     return obj
+
+
+def _read(f: dataclasses.Field, tp, value, path: str):
+    """The value of one key as written in the file, converted to ``tp`` and checked."""
+    choices = f.metadata.get("choices")
+    if choices is not None and value not in tuple(choices()):
+        raise _unknown_choice(path, value, choices())
+    v = _convert(tp, value, path)
+    check = f.metadata.get("check")
+    if check is not None and v is not None:
+        reason = check(v)
+        if reason:
+            raise CaseError(path, reason)
+    return v
 
 
 # ---- writing ---------------------------------------------------------------------------------
@@ -221,7 +256,9 @@ def _dump_table(obj, path: str, lines: list[str], base_dir) -> None:
         if f.metadata.get("internal") or v is None:
             continue
         sub = f"{path}.{f.name}" if path else f.name
-        if dataclasses.is_dataclass(v):
+        if f.metadata.get("sections"):
+            tables += [(f"{path}.{name}" if path else name, item, False) for name, item in v.items()]
+        elif dataclasses.is_dataclass(v):
             tables.append((sub, v, False))
         elif isinstance(v, list) and v and dataclasses.is_dataclass(v[0]):
             tables += [(sub, item, True) for item in v]
@@ -242,21 +279,22 @@ def describe(cls, heading: str, level: int = 2, seen: set | None = None) -> list
     hints = typing.get_type_hints(cls)
     lines = [f"{'#' * level} `{heading}`", ""]
     if cls.__doc__:
-        lines += [typing.cast(str, cls.__doc__).strip().split("\n\n")[0].replace("\n", " "), ""]
+        lines += [_first_paragraph(cls), ""]
     lines += ["| key | type | unit | default | meaning |", "|---|---|---|---|---|"]
     nested = []
     for f in dataclasses.fields(cls):
         if f.metadata.get("internal"):
             continue
+        if f.metadata.get("sections"):
+            for name, section in f.metadata["sections"]().items():
+                lines.append(f"| `{name}` | {_type_name(section)} |  |  | "
+                             f"{getattr(section, 'summary', '') or _first_paragraph(section)} |")
+                if section not in seen:
+                    seen.add(section)
+                    nested.append((section, f"{heading}.{name}"))
+            continue
         tp = hints[f.name]
-        if f.default is not dataclasses.MISSING:
-            default = "" if f.default is None or dataclasses.is_dataclass(f.default) else _toml(f.default)
-        elif f.default_factory is not dataclasses.MISSING:
-            default = _toml(f.default_factory())
-        else:
-            default = "**required**"
-        lines.append(f"| `{f.name}` | {_type_name(tp)} | {f.metadata.get('unit', '')} | {default} | "
-                     f"{f.metadata.get('doc', '')} |")
+        lines.append(_row(f, tp))
         inner = get_args(tp)[0] if get_origin(tp) is list else tp
         if get_origin(inner) in (typing.Union, types.UnionType):
             inner = [a for a in get_args(inner) if a is not type(None)][0]
@@ -268,3 +306,20 @@ def describe(cls, heading: str, level: int = 2, seen: set | None = None) -> list
     for inner, sub in nested:
         lines += describe(inner, sub, level + 1, seen)
     return lines
+
+
+def _first_paragraph(cls) -> str:
+    return typing.cast(str, cls.__doc__).strip().split("\n\n")[0].replace("\n", " ")
+
+
+def _row(f: dataclasses.Field, tp) -> str:
+    """The reference's table row of one key."""
+    if f.default is not dataclasses.MISSING:
+        default = "" if f.default is None or dataclasses.is_dataclass(f.default) else _toml(f.default)
+    elif f.default_factory is not dataclasses.MISSING:
+        default = _toml(f.default_factory())
+    else:
+        default = "**required**"
+    choices = f.metadata.get("choices")
+    kind = _one_of(choices()) if choices is not None else _type_name(tp)
+    return f"| `{f.name}` | {kind} | {f.metadata.get('unit', '')} | {default} | {f.metadata.get('doc', '')} |"
