@@ -1,23 +1,23 @@
 """Engine-neutral case-file section of the DEM side (``[dem]``).
 
 The same section drives every DEM engine; ``engine`` picks one by name, so a case runs
-on LIGGGHTS or Warp DEM by changing that one line. Engine-specific knobs live in
-``[dem.liggghts]`` and ``[dem.warp_dem]`` and are ignored by the other engine.
-All quantities are SI.
+on LIGGGHTS or Warp DEM by changing that one line. This section knows no engine: the
+names come from the engine registry (``dem_engine.ENGINES``), and each engine's own knobs
+are its section ``[dem.<engine>]``, the class it enters in ``dem_engine.ENGINE_OPTIONS``,
+ignored by the other engines. All quantities are SI.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from sphdem.errors import CaseError
-from sphdem.schema import Vec3, in_range, key, non_negative, positive
+from sphdem.schema import Vec3, in_range, key, non_negative, positive, sections
 
-from .liggghts.options import LiggghtsOptions
+from .dem_engine import engine_names, engine_option_classes
 
 #: a box wall's faces: (axis, inward normal sign)
 FACE_NORMALS = {"-x": (0, 1.0), "+x": (0, -1.0), "-y": (1, 1.0), "+y": (1, -1.0), "-z": (2, 1.0), "+z": (2, -1.0)}
-from .warp_dem.options import WarpDemOptions
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -166,9 +166,13 @@ class DemBodies:
 
 @dataclass(frozen=True, kw_only=True)
 class Dem:
-    """The DEM side of a case; ``engine`` chooses LIGGGHTS or Warp DEM."""
+    """The DEM side of a case; ``engine`` chooses LIGGGHTS or Warp DEM.
 
-    engine: Literal["none", "warp_dem", "liggghts"] = key("warp_dem", doc="DEM engine")
+    An engine reads its own section as the attribute of its name (``spec.warp_dem.skin`` is
+    ``[dem.warp_dem] skin``); ``engine_options`` holds them all, by engine name.
+    """
+
+    engine: str = key("warp_dem", doc="DEM engine", choices=engine_names)
     dt: float = key(doc="DEM time step", unit="s", check=positive)
     gravity: Vec3 | None = key(None, doc="gravity on the spheres; default [physics].gravity", unit="m/s^2")
     end_time: float = key(0.0, doc="DEM-only runs: simulated time to reach; coupled runs use [run]",
@@ -180,8 +184,15 @@ class Dem:
     walls: list[DemWall] = key([], doc="walls")
     templates: list[StoneTemplate] = key([], doc="stone templates")
     bodies: list[DemBodies] = key([], doc="stones placed from templates")
-    liggghts: LiggghtsOptions = key(LiggghtsOptions(), doc="LIGGGHTS-only options")
-    warp_dem: WarpDemOptions = key(WarpDemOptions(), doc="Warp DEM-only options")
+    engine_options: dict[str, Any] = sections(engine_option_classes)
+
+    def __getattr__(self, name: str):
+        # only names that are not fields get here; __dict__ is read directly, so an object still being
+        # unpickled (no fields yet) answers AttributeError instead of recursing
+        options = self.__dict__.get("engine_options", {})
+        if name in options:
+            return options[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def validate(self, path):
         names = [m.name for m in self.materials]

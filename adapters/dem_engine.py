@@ -127,10 +127,34 @@ ENGINES = {
 }
 
 
+#: engine name -> "module:Class" of the engine's own case-file section ``[dem.<name>]``, a frozen
+#: dataclass of schema keys; an engine without options has no entry. The options modules hold no
+#: engine code, so reading a case imports all of them (every section may appear in a case file).
+#: The class's ``summary`` is its row in the ``[dem]`` table of docs/case-file.md.
+ENGINE_OPTIONS = {
+    "liggghts": "sphdem.adapters.liggghts.options:LiggghtsOptions",
+    "warp_dem": "sphdem.adapters.warp_dem.options:WarpDemOptions",
+}
+
+
+def _imported(target: str):
+    module, name = target.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
 def engine_class(name: str) -> type[DemEngine]:
     """The class of the engine ``name`` (a key of ENGINES)."""
-    module, cls = ENGINES[name].split(":")
-    return getattr(importlib.import_module(module), cls)
+    return _imported(ENGINES[name])
+
+
+def engine_names() -> tuple[str, ...]:
+    """The engines a case may name in ``[dem].engine``."""
+    return tuple(ENGINES)
+
+
+def engine_option_classes() -> dict[str, type]:
+    """Each engine's options section class, by engine name (ENGINE_OPTIONS imported)."""
+    return {name: _imported(target) for name, target in ENGINE_OPTIONS.items()}
 
 
 def make_engine(name: str, case, device: str, work_dir: Path) -> DemEngine:

@@ -200,7 +200,8 @@ def warp_option(**options) -> Callable:
 
     def modify(case):
         wd = dataclasses.replace(case.dem.warp_dem, **options)
-        return dataclasses.replace(case, dem=dataclasses.replace(case.dem, warp_dem=wd))
+        engine_options = {**case.dem.engine_options, "warp_dem": wd}
+        return dataclasses.replace(case, dem=dataclasses.replace(case.dem, engine_options=engine_options))
     return modify
 
 

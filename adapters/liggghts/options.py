@@ -1,4 +1,4 @@
-"""``[dem.liggghts]``: options only the LIGGGHTS engine reads."""
+"""``[dem.liggghts]``: options only the LIGGGHTS engine reads (its entry in dem_engine.ENGINE_OPTIONS)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,6 +10,8 @@ from sphdem.schema import in_range, key, positive
 @dataclass(frozen=True, kw_only=True)
 class LiggghtsOptions:
     """LIGGGHTS-only options (ignored by other engines)."""
+
+    summary = "LIGGGHTS-only options"  # its row in the [dem] table of the case-file reference
 
     ranks: int = key(1, doc="MPI ranks LIGGGHTS runs on (mpirun -np ranks)", check=positive)
     script: str = key("", doc="a user's own LIGGGHTS input script, relative to the case file; "

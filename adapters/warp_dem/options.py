@@ -1,4 +1,4 @@
-"""``[dem.warp_dem]``: options only the Warp DEM engine reads."""
+"""``[dem.warp_dem]``: options only the Warp DEM engine reads (its entry in dem_engine.ENGINE_OPTIONS)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,6 +10,8 @@ from sphdem.schema import in_range, key
 @dataclass(frozen=True, kw_only=True)
 class WarpDemOptions:
     """Warp DEM-only options (ignored by other engines)."""
+
+    summary = "Warp DEM-only options"  # its row in the [dem] table of the case-file reference
 
     skin: float = key(0.2, doc="neighbour-list skin as a fraction of the largest diameter",
                       check=in_range(0.0, 2.0))

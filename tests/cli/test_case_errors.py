@@ -43,6 +43,29 @@ CASES = [
 ]
 
 
+DEM_ONLY = """
+[case]
+name = "d"
+[dem]
+dt = 1e-4
+end_time = 0.01
+[[dem.materials]]
+name = "rock"
+"""
+
+DEM_CASES = [
+    # (text added to [dem], key in the message, reason fragment)
+    ('engine = "lammps"', "dem.engine", "unknown choice 'lammps'; choose one of 'none', 'warp_dem', 'liggghts'"),
+    ('engine = 3', "dem.engine", "unknown choice 3"),
+    ("[dem.warp_dem]\nskin = -1", "dem.warp_dem.skin", "must lie in [0.0, 2.0]"),
+    ('[dem.warp_dem]\ntangential_limit = "both"', "dem.warp_dem.tangential_limit", "unknown choice 'both'"),
+    ("[dem.liggghts]\nranks = 0", "dem.liggghts.ranks", "must be > 0"),
+    ("[dem.liggghts]\nrank = 2", "dem.liggghts.rank", "unknown key (known keys here: ranks, script,"),
+    ("[dem.lammps]\nranks = 2", "dem.lammps", "unknown key (known keys here: engine, dt,"),
+    ("liggghts = 2", "dem.liggghts", "expected a table"),
+]
+
+
 def run_cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "sphdem", *args], capture_output=True, text=True, cwd=cwd,
                           timeout=120)
@@ -57,6 +80,18 @@ def test_bad_case_file_names_key_and_reason(tmp_path, edit, key, reason):
     out = run_cli("run", str(path), "--device", "cpu", "--out", str(tmp_path / "o"))
     assert out.returncode == 2
     assert "Traceback" not in out.stderr
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, out.stderr
+    assert f"{path}: {key}:" in lines[0] and reason in lines[0], lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("extra, key, reason", DEM_CASES)
+def test_bad_engine_or_engine_option_names_key_and_reason(tmp_path, extra, key, reason):
+    path = tmp_path / "bad.toml"
+    path.write_text(DEM_ONLY.replace("end_time = 0.01\n", f"end_time = 0.01\n{extra}\n"))
+    out = run_cli("run", str(path), "--device", "cpu", "--out", str(tmp_path / "o"))
+    assert out.returncode == 2 and "Traceback" not in out.stderr
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stderr
     assert f"{path}: {key}:" in lines[0] and reason in lines[0], lines[0]
