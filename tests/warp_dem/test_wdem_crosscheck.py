@@ -9,8 +9,9 @@ import pytest
 
 from sphdem.adapters.dem_simulation import Trajectory
 from sphdem.cli import main as cli
-from sphdem.crosscheck import Run, run_case, warp_option
+from sphdem.crosscheck import run_case
 from sphdem.errors import InputError
+from sphdem.validation.crosscheck import Run, warp_option
 from sphdem.validation.cases.dem_incline import TOTAL
 
 WARP = [Run("warp_dem", "warp_dem")]
@@ -134,7 +135,7 @@ def test_export_initial_particles(tmp_path):
 
 
 def test_realisations_are_averaged_before_the_codes_are_compared():
-    from sphdem.crosscheck import compare_bulk, realisation_runs
+    from sphdem.validation.crosscheck import compare_bulk, realisation_runs
 
     runs = realisation_runs("liggghts", 3, lambda case, k: (case, k))
     assert [r.label for r in runs] == ["liggghts", "liggghts#2", "liggghts#3"]
@@ -152,7 +153,8 @@ def test_realisations_are_averaged_before_the_codes_are_compared():
 def test_runs_at_once_give_what_they_give_one_after_another(tmp_path):
     # with jobs > 1 on the CPU, LIGGGHTS runs from threads and Warp DEM runs in worker processes
     from sphdem.case import load
-    from sphdem.crosscheck import collect, shipped
+    from sphdem.crosscheck import shipped
+    from sphdem.validation.crosscheck import collect
 
     check = shipped("dem_impact")
     case = load(check.case_file(True))

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.crosscheck import CrossCheck, Run, compare_bulk, kinetic_energy, plot_series, spread_run, validation_run
+from sphdem.validation.crosscheck import (CrossCheck, Run, compare_bulk, kinetic_energy, plot_series, spread_run,
+                                          validation_run)
 from sphdem.validation.metrics import ValidationCase
 
 
@@ -94,5 +95,5 @@ CROSSCHECK = CrossCheck(name="dem_collapse", title="DEM: granular column collaps
                         analyse=analyse, plots=plots, interval=0.02)
 
 CASE = ValidationCase(name="dem_collapse", title=CROSSCHECK.title,
-                      run=lambda quick, device, work_dir: validation_run("dem_collapse", quick, device, work_dir),
+                      run=lambda quick, device, work_dir: validation_run(CROSSCHECK, quick, device, work_dir),
                       needs=("liggghts",))

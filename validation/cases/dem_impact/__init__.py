@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.crosscheck import CrossCheck, Run, contact_interval, plot_series, validation_run
+from sphdem.validation.crosscheck import CrossCheck, Run, contact_interval, plot_series, validation_run
 from sphdem.validation.metrics import Metric, ValidationCase
 
 FORMULAS = "shared/reference/dem_formulas.md"
@@ -104,5 +104,5 @@ CROSSCHECK = CrossCheck(name="dem_impact", title="DEM impacts: sphere-wall and s
                         analyse=analyse, plots=plots, interval=2.0e-5)
 
 CASE = ValidationCase(name="dem_impact", title=CROSSCHECK.title,
-                      run=lambda quick, device, work_dir: validation_run("dem_impact", quick, device, work_dir),
+                      run=lambda quick, device, work_dir: validation_run(CROSSCHECK, quick, device, work_dir),
                       needs=("liggghts",))

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.crosscheck import CrossCheck, Run, plot_series, validation_run, warp_option
+from sphdem.validation.crosscheck import CrossCheck, Run, plot_series, validation_run, warp_option
 from sphdem.validation.metrics import Metric, ValidationCase
 
 TOTAL = "warp_dem (Coulomb cap on spring + dashpot)"
@@ -102,5 +102,5 @@ CROSSCHECK = CrossCheck(name="dem_incline", title="DEM: sphere sliding then roll
                         analyse=analyse, plots=plots)
 
 CASE = ValidationCase(name="dem_incline", title=CROSSCHECK.title,
-                      run=lambda quick, device, work_dir: validation_run("dem_incline", quick, device, work_dir),
+                      run=lambda quick, device, work_dir: validation_run(CROSSCHECK, quick, device, work_dir),
                       needs=("liggghts",))

@@ -10,11 +10,11 @@ After the rain has settled, averaged over the last ``AVERAGE`` seconds:
   positions alone.
 Granular settling is chaotic: the codes agree in distribution, not particle by particle, so
 these are bulk measures, and the full case compares their means over REALISATIONS random
-starts (the packing seed + k) on each code (sphdem.crosscheck.compare_bulk): one realisation
-of the side-wall pressure scatters by a few per cent, as much as the tolerance. The quick
-variant (2 500 spheres, one realisation each) checks them with tolerances x sqrt(20 000 /
-2 500) and only notes the side-wall pressure: with ~600 wall contacts its scatter is ~5-10 %
-(measured), far above any tolerance worth asserting.
+starts (the packing seed + k) on each code (sphdem.validation.crosscheck.compare_bulk):
+one realisation of the side-wall pressure scatters by a few per cent, as much as the
+tolerance. The quick variant (2 500 spheres, one realisation each) checks them with
+tolerances x sqrt(20 000 / 2 500) and only notes the side-wall pressure: with ~600 wall
+contacts its scatter is ~5-10 % (measured), far above any tolerance worth asserting.
 """
 from __future__ import annotations
 
@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.crosscheck import (CrossCheck, Run, compare_bulk, ensemble_of, kinetic_energy, plot_series,
-                               realisation_runs, validation_run)
+from sphdem.validation.crosscheck import (CrossCheck, Run, compare_bulk, ensemble_of, kinetic_energy,
+                                          plot_series, realisation_runs, validation_run)
 from sphdem.validation.metrics import ValidationCase
 
 AVERAGE = 0.3  # s
@@ -139,5 +139,5 @@ CROSSCHECK = CrossCheck(name="dem_settling", title="DEM: settling of a bed of sp
                         analyse=analyse, plots=plots, interval=0.02)
 
 CASE = ValidationCase(name="dem_settling", title=CROSSCHECK.title,
-                      run=lambda quick, device, work_dir: validation_run("dem_settling", quick, device, work_dir),
+                      run=lambda quick, device, work_dir: validation_run(CROSSCHECK, quick, device, work_dir),
                       needs=("liggghts",))

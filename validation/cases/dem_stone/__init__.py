@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.crosscheck import CrossCheck, Run, com, path_deviation, plot_series, validation_run
+from sphdem.validation.crosscheck import CrossCheck, Run, com, path_deviation, plot_series, validation_run
 from sphdem.validation.metrics import Metric, ValidationCase
 
 CLUMP = "warp_dem (clump)"
@@ -74,5 +74,5 @@ CROSSCHECK = CrossCheck(name="dem_stone", title="DEM: a stone sliding and tumbli
                         analyse=analyse, plots=plots, interval=0.01)
 
 CASE = ValidationCase(name="dem_stone", title=CROSSCHECK.title,
-                      run=lambda quick, device, work_dir: validation_run("dem_stone", quick, device, work_dir),
+                      run=lambda quick, device, work_dir: validation_run(CROSSCHECK, quick, device, work_dir),
                       needs=("liggghts",))
