@@ -6,8 +6,8 @@ import pytest
 from sphdem.validation.cases import (coupled_buoyancy, coupled_engines, coupled_ergun, coupled_fluidisation,
                                      coupled_impermeable, coupled_settling)
 
-# slow(seconds=...): measured on 2 vCPUs (stop 17; settling and buoyancy set anew after their cases were
-# shortened, 170 and 300 s alone); the suite starts the longest first (tests/conftest.py)
+# slow(seconds=...): each case's expected wall time on 2 vCPUs, by which the suite starts the longest
+# first (tests/conftest.py)
 CASES = [pytest.param(coupled_settling.CASE, marks=pytest.mark.slow(seconds=200)),
          pytest.param(coupled_ergun.CASE, marks=pytest.mark.slow(seconds=46)),
          pytest.param(coupled_fluidisation.CASE, marks=pytest.mark.slow(seconds=346)),

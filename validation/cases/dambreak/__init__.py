@@ -31,8 +31,8 @@ ALIGN_Z = 1.44  # the station at which the experiment's clock is set (Martin & M
 T_MAX = 3.0  # the issue's range, T <= 3
 # Each dp halving must shrink the front error; the error is held to the tolerance at the
 # resolutions in "checked" (the coarser ones show the convergence).
-QUICK = {"resolutions": (6, 12), "checked": (12,), "tolerance": 0.07}  # CI: 2 CPU cores, ~2 min
-FULL = {"resolutions": (12, 24, 48), "checked": (24, 48), "tolerance": 0.05}  # the target; GPU, or ~2 h of CPU
+QUICK = {"resolutions": (6, 12), "checked": (12,), "tolerance": 0.07}  # CI, on the CPU
+FULL = {"resolutions": (12, 24, 48), "checked": (24, 48), "tolerance": 0.05}  # the target; meant for the GPU
 
 
 @cache  # read once: every resolution compares against it three times
@@ -77,9 +77,9 @@ def at_resolution(base, n: int):
     """The case at dp = a/n, its periodic slice across y ``across(case)`` particles wide.
 
     The slice is a whole number of dp at every resolution, so every row of particles across it
-    moves alike and the width does not matter (at a/24, 9 and 10 dp give the same front). The
-    0.043 m slice of earlier versions was 9.03 dp at a/12 and 18.06 at a/24: its seam held a gap
-    that seeded noise across y and moved the front by 0.6 % (mean, a/24)."""
+    moves alike and the width does not matter (at a/24, 9 and 10 dp give the same front). A
+    slice of 0.043 m, 9.03 dp at a/12 and 18.06 at a/24, holds a gap at its seam that seeds noise
+    across y and moves the front by 0.6 % (mean, a/24)."""
     case = variant(base, sph={"dp": A / n})
     lo, hi = case.domain.min[1], case.domain.max[1]
     top = lo + case.sph.dp * across(case)

@@ -10,16 +10,15 @@ DEM only, no water) that shows how much the stones move without any fluid, then 
   stone's nominal diameter Dm = 0.56 m: the head across the breakwater drives seepage through
   the mound under the caisson. Measured on the coarse case (1.8 s, Warp DEM, CPU): 0.398 m;
 - mound: the impermeable mean downstream displacement at most half the permeable one
-  (measured 0.036 / 0.398 = 0.09 with the pinned particles' relative pressure term; 0.072 / 0.398
-  with the symmetric one, and 0.45 when walls and pinned particles started below the highest
-  surface, before 2026-12-17);
+  (measured 0.036 / 0.398 = 0.09 with the pinned particles' relative pressure term, 0.072 / 0.398
+  with the symmetric one);
 - impermeable armour: mean downstream displacement at most IMPERMEABLE_MAX = 0.15 D
-  (D = 0.90 m). Measured 0.006 m = 0.007 D (symmetric term 0.033 m; 0.139 m with the old
-  start), no stone moved by a diameter;
+  (D = 0.90 m). Measured 0.006 m = 0.007 D (symmetric term 0.033 m), no stone moved by a
+  diameter;
 - full runs only (10 s on the GPU; the coarse run ends before the nappe crosses the 12 m crown
-  onto the armour; there the seepage alone moves the permeable armour 0.201 m against 0.033 m,
-  0.082 against 0.088 m with the density form of the porous pressure term): permeable armour
-  at least D/5 downstream, impermeable armour at most half as far;
+  onto the armour; there the seepage alone moves the permeable armour 0.201 m against the
+  impermeable 0.006 m): permeable armour at least D/5 downstream, impermeable armour at most
+  half as far;
 - dry control: the stones' mean displacement stays below DRY_MAX (what moves, the water moved).
 
 quick = the coarse configuration (committed case files in coarse/, 1.8 s, 2 CPU cores);
