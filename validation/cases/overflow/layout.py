@@ -110,7 +110,7 @@ class Overflow:
     dem_dt: float = 2.0e-4  #: seed
     #: the SPH support (3 dp), 2.4 armour-sphere diameters. Measured on the coarse permeable case:
     #: with 1.44 m (2 dp) the kernel porosity is too noisy and fluid reaches 29 m/s and the bed
-    #: 4.5e5 J of kinetic energy by t = 0.36 s; with 2.16 m 6.7 m/s and 6.6e3 J (docs/coupling.md)
+    #: 4.5e5 J of kinetic energy by t = 0.36 s; with 2.16 m 6.7 m/s and 6.6e3 J (docs/tutorial-overflow.md)
     coupling_support: float = 2.16
     #: measured on the coarse permeable case at t = 0.9 s: fluid 26.6 m/s (jets in the mound under
     #: the caisson, whose face is not imaged), bed 1.4e5 J without; 9.9 m/s and 2.6e4 J with "shepard"
