@@ -8,7 +8,7 @@ from typing import Literal
 from sphdem.errors import CaseError
 from sphdem.schema import in_range, key, non_negative, positive
 
-from .drag import known_drag_law
+from .drag import drag_names
 
 Model = Literal["permeable", "impermeable", "none"]
 
@@ -41,8 +41,8 @@ class Coupling:
 
     support: float = key(doc="coupling kernel support hc (W = 0 beyond); at least the largest DEM diameter, "
                          "2-3 diameters give a smooth porosity", unit="m", check=positive)
-    drag: str = key("tsuji", doc="drag law by name: tsuji (Ergun for eps <= 0.8, Wen-Yu above), di_felice, "
-                    "none, or one registered with couplers.drag.register_drag_law", check=known_drag_law)
+    drag: str = key("tsuji", doc="drag law: Tsuji (Ergun for eps <= 0.8, Wen-Yu above), Di Felice, none, or one "
+                    "registered with sphdem.couplers.drag.register_drag_law", choices=drag_names)
     porosity_min: float = key(0.2, doc="porosity is kept within [porosity_min, 1]",
                               check=in_range(0.05, 1.0, hi_open=True))
     porosity_smoothing: Literal["none", "shepard"] = key(

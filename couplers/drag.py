@@ -6,7 +6,7 @@ coefficient beta (kg/(m^3 s)) of a sphere of radius r (m) in fluid of porosity e
 gets F_d = eps V beta (v_f - v_p) (:func:`laws.drag_force`). "none" is no drag (a test double).
 
 Adding a law: write its ``@wp.func`` with that signature and SI units in its docstring, test it
-against hand values (tests/couplers/test_laws.py), and register it here by "module:function"
+against hand values (tests/couplers/test_coupling_laws.py), and register it here by "module:function"
 (imported only when a case chooses it) or, from your own code, with :func:`register_drag_law`
 before the case is read; the coupler builds its drag kernel with it (docs/architecture.md has a
 worked example).
@@ -40,8 +40,6 @@ def drag_law(name: str):
     return law
 
 
-def known_drag_law(name: str) -> str | None:
-    """Case-file check of [coupling].drag: None when ``name`` is registered, else the reason."""
-    if name in DRAG_LAWS:
-        return None
-    return f"must be one of {', '.join(repr(n) for n in DRAG_LAWS)} (got {name!r})"
+def drag_names() -> list[str]:
+    """The names [coupling].drag may take."""
+    return list(DRAG_LAWS)

@@ -14,7 +14,8 @@ ROOT = Path(__file__).parents[2]
 PACKAGES = {"sphdem": "sphdem", "adapters": "sphdem.adapters", "couplers": "sphdem.couplers",
             "validation": "sphdem.validation"}
 #: the command layer: sub-commands of `sphdem` and the runner behind `sphdem run`
-COMMANDS = ("sphdem.cli", "sphdem.runner", "sphdem.crosscheck", "sphdem.bench", "sphdem.validation.harness")
+COMMANDS = ("sphdem.cli", "sphdem.runner", "sphdem.crosscheck", "sphdem.bench", "sphdem.benches",
+            "sphdem.validation.harness")
 
 
 def module_name(path: Path) -> str:
@@ -45,9 +46,17 @@ def under(names: set[str], prefixes) -> list[str]:
 
 
 def library_files():
-    # the benchmarks (bench.py) are command-layer code that still sits in the packages
     for folder in ("adapters", "couplers"):
-        yield from (p for p in sorted((ROOT / folder).rglob("*.py")) if p.name != "bench.py")
+        yield from sorted((ROOT / folder).rglob("*.py"))
+
+
+def test_the_coupler_reaches_the_fluid_through_its_interface():
+    # the fluid solver's own modules are not the coupler's business (only the simulation that
+    # builds both names the solver class)
+    for path in sorted((ROOT / "couplers").glob("*.py")):
+        allowed = {"simulation.py", "case.py"}  # case.py: the case checks derive c0 from [sph]
+        if path.name not in allowed:
+            assert under(imported(path), ("sphdem.adapters.warp_sph",)) == [], path.name
 
 
 @pytest.mark.parametrize("path", list(library_files()), ids=lambda p: str(p.relative_to(ROOT)))

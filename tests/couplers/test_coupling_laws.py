@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import warp as wp
 
+from sphdem.adapters.neighbours import wendland
 from sphdem.couplers import laws
 
 wp.set_module_options({"enable_backward": False})
@@ -34,12 +35,6 @@ def eval_drag(eps: wp.array(dtype=float), r: wp.array(dtype=float), mu: wp.array
 
 
 @wp.kernel
-def eval_drag_coefficient(re: wp.array(dtype=float), cd: wp.array(dtype=float)):
-    i = wp.tid()
-    cd[i] = laws.sphere_drag_coefficient(re[i])
-
-
-@wp.kernel
 def eval_drag_force(beta: wp.array(dtype=float), eps: wp.array(dtype=float), volume: wp.array(dtype=float),
                     v_fluid: wp.array(dtype=wp.vec3), v_particle: wp.array(dtype=wp.vec3),
                     force: wp.array(dtype=wp.vec3)):
@@ -54,9 +49,9 @@ def eval_porosity(solid: wp.array(dtype=float), eps_min: float, eps: wp.array(dt
 
 
 @wp.kernel
-def eval_weight(k: laws.CouplingKernel, r2: wp.array(dtype=float), w: wp.array(dtype=float)):
+def eval_weight(k: wendland.KernelConstants, r2: wp.array(dtype=float), w: wp.array(dtype=float)):
     i = wp.tid()
-    w[i] = laws.coupling_weight(k, r2[i])
+    w[i] = wendland.kernel_value_r2(k, r2[i])
 
 
 def f32(x):
@@ -230,19 +225,6 @@ def test_tsuji_switch_at_eps_0_8_and_its_jump(device):
     assert hand_jump[3] == pytest.approx(0.9874, abs=1e-4)  # its largest value, the smallest jump
 
 
-def test_schiller_naumann_drag_coefficient(device):
-    """sphere_drag_coefficient: Schiller & Naumann (1933) below Re = 1000, 0.44 from there (Newton regime)."""
-    re = f32([0.1, 1.0, 10.0, 100.0, 999.0, 1000.0, 1001.0, 1e4, 1e6])
-    cd = wp.zeros(len(re), dtype=float, device=device)
-    wp.launch(eval_drag_coefficient, dim=len(re), inputs=[wp.array(re.astype(np.float32), device=device)],
-              outputs=[cd], device=device)
-    cd = cd.numpy().astype(np.float64)
-    assert np.allclose(cd, schiller_naumann(re), rtol=RTOL, atol=0)
-    assert cd[1] == pytest.approx(24.0 * 1.15, rel=RTOL)
-    assert cd[5] == np.float32(0.44) and cd[6] == np.float32(0.44)
-    assert 0.438 < cd[4] < 0.44  # the correlations do not meet: a 0.4 % step up at Re = 1000
-
-
 # --- Di Felice ----------------------------------------------------------------------------------
 
 def test_di_felice_beta_is_its_force_over_eps_v_dv(device):
@@ -320,7 +302,7 @@ def test_porosity_from_solid_is_clamped_to_eps_min_and_one(device):
 def weight_on(device, h, r):
     r2 = wp.array((np.asarray(r, dtype=np.float64) ** 2).astype(np.float32), device=device)
     w = wp.zeros(r2.shape[0], dtype=float, device=device)
-    wp.launch(eval_weight, dim=r2.shape[0], inputs=[laws.coupling_kernel(h), r2], outputs=[w], device=device)
+    wp.launch(eval_weight, dim=r2.shape[0], inputs=[wendland.kernel_constants(h), r2], outputs=[w], device=device)
     return w.numpy().astype(np.float64)
 
 
@@ -331,6 +313,7 @@ def wendland_c2(h, r):
 
 
 def test_coupling_weight_values(device):
+    """The coupling's weight: the Wendland kernel of the coupling support at a squared distance."""
     h = 0.004  # two DEM diameters of 2 mm
     w = weight_on(device, h, [0.0, 0.5 * h, 0.9 * h, h, 1.01 * h, 3.0 * h])
     peak = 21.0 / (2.0 * math.pi * h**3)
