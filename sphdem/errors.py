@@ -52,3 +52,34 @@ class SimulationAborted(RuntimeError):
 
     def __reduce__(self):  # pickled whole: raised in a worker process, re-raised in the caller
         return (type(self), (self.reason, self.time, self.step, self.particles))
+
+
+class EngineFailure(RuntimeError):
+    """An engine died or failed while running (a LIGGGHTS rank killed or erroring, a Warp or CUDA
+    error such as out of memory on the card): exit code 4.
+
+    ``engine`` names it ("LIGGGHTS", "Warp DEM", "SPH on cuda:0"), ``detail`` is the engine's own
+    last error text, ``log`` its log file if it has one; ``step`` and ``time`` say when (the run's
+    SPH or DEM step and simulated time, None where not known). The run loop adds what was kept in
+    the output folder and the command that continues the run (``kept``).
+    """
+
+    exit_code = 4
+
+    def __init__(self, engine: str, detail: str, step: int | None = None, time: float | None = None,
+                 log: str | None = None, kept: str | None = None):
+        self.engine, self.detail, self.step, self.time, self.log, self.kept = engine, detail, step, time, log, kept
+        when = f" at step {step}" if step is not None else ""
+        when += f", t = {time:.6g} s" if time is not None else ""
+        lines = [f"{engine} failed{when}: {detail}"]
+        if log:
+            lines.append(f"  its log: {log}")
+        if kept:
+            lines.append(f"  {kept}")
+        super().__init__("\n".join(lines))
+
+    def __reduce__(self):  # pickled whole: raised in a worker process, re-raised in the caller
+        return (type(self), (self.engine, self.detail, self.step, self.time, self.log, self.kept))
+
+    def with_kept(self, kept: str) -> "EngineFailure":
+        return EngineFailure(self.engine, self.detail, self.step, self.time, self.log, kept)
