@@ -20,7 +20,8 @@ command in a fresh process, so both are measured as a user would run them:
   files come from ``--full-case`` or are built here (``overflow.geometry --config full``) and
   copied to ``--out`` so that a later call can carry them.
 
-The table and ``gpu-check.json`` (the keys of docs/bench/gpu-latest.json) go to ``--out``.
+The table and ``gpu-check.json`` go to ``--out``; the JSON is the record docs/bench/gpu-latest.json
+keeps (card, date, commit and each figure, the baseline's beside it).
 Needs Python packages only where the checkout itself needs them; nothing here is timed as a test.
 """
 from __future__ import annotations

@@ -32,7 +32,7 @@ def sharing():
 
     A full `sphdem validate` measures the Warp DEM side of the packed, free and submerged beds in
     their own cases and again in coupled_engines. The runs are deterministic, so the repeat is the
-    first run; sharing it saves about 8 min of the full set on 2 CPU cores. Arguments are equal
+    first run, and sharing it saves that run's time. Arguments are equal
     when the case's fields, the device and the other parameters are; the work folder is not
     compared. Outside the block (tests, single calls) every call runs.
     """

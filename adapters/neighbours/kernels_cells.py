@@ -19,7 +19,7 @@ def cell_offsets(keys: wp.array(dtype=wp.int32), n: int, offsets: wp.array(dtype
     # offsets[c] = first sorted index whose key >= c, for c = 0..ncells: one thread per cell,
     # a binary search of the sorted keys (no atomics, deterministic). One thread per particle
     # filling the empty cells after it would leave one thread to fill the whole empty top or
-    # bottom of the grid alone (2 ms at 4 M particles on an H100).
+    # bottom of the grid alone.
     c = wp.tid()
     lo = int(0)
     hi = n
