@@ -11,6 +11,8 @@ non-triangle cells, non-finite coordinates) is one CaseError naming the case-fil
 """
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import meshio
@@ -32,7 +34,7 @@ def read_triangles(path: Path, key: str) -> np.ndarray:
     fmt, read = READERS[path.suffix.lower()]
     try:
         with np.errstate(over="ignore"):  # meshio's binary STL size test overflows on text files
-            mesh = read(str(path))
+            mesh = _read_stl_without_blank_lines(path) if fmt == "STL" else read(str(path))
     except FileNotFoundError:
         raise CaseError(key, f"{fmt} file {path} not found") from None
     except OSError as e:
@@ -41,6 +43,24 @@ def read_triangles(path: Path, key: str) -> np.ndarray:
         detail = f" ({e})" if str(e) else ""
         raise CaseError(key, f"{path} is not a readable {fmt} file{detail}") from None
     return _triangles(mesh, path, key, fmt)
+
+
+def _read_stl_without_blank_lines(path: Path) -> meshio.Mesh:
+    """meshio's STL reader on ``path``, or on a copy without its blank lines where it is an ASCII STL
+    that has some (common after ``endsolid``; meshio's ASCII reader fails on them)."""
+    data = path.read_bytes()
+    binary = len(data) >= 84 and 84 + 50 * int(np.frombuffer(data[80:84], dtype="<u4")[0]) == len(data)
+    lines = data.splitlines(keepends=True)
+    kept = [line for line in lines if line.strip()]
+    if binary or len(kept) == len(lines):
+        return meshio.stl.read(str(path))
+    fd, copy = tempfile.mkstemp(suffix=".stl")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(b"".join(kept))
+        return meshio.stl.read(copy)
+    finally:
+        os.unlink(copy)
 
 
 def _triangles(mesh: meshio.Mesh, path: Path, key: str, fmt: str) -> np.ndarray:

@@ -58,6 +58,12 @@ def test_ascii_binary_stl_and_obj_of_a_box_give_its_facets_in_order(tmp_path):
         assert len(meshio.stl.read(tmp_path / "b.stl").points) == 8
 
 
+def test_blank_lines_in_an_ascii_stl_are_read_past(tmp_path):
+    text = ascii_stl(BOX)
+    (tmp_path / "blank.stl").write_text(text.replace("endfacet\n", "endfacet\n\n", 3) + "\n\n")
+    assert read_triangles(tmp_path / "blank.stl", "dem.walls[0].file").tobytes() == BOX.tobytes()
+
+
 def test_ascii_keeps_double_precision_and_binary_holds_float32(tmp_path):
     tri = np.array([[(0.1, 0.2, 0.3), (1.1, 0.2, 0.3), (0.1, 1.3, 0.3)]])
     (tmp_path / "a.stl").write_text(ascii_stl(tri))
