@@ -4,6 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.adapters.warp_sph.geometry import bed_totals, build, pore_water_summary
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.case import load, loads
@@ -18,7 +19,7 @@ def bed_water(count_density):
     p = derive(case)
     parts = build(case, p)
     box = case.fluid[0]  # the bed's water, porosity 0.4764
-    inside = (parts.kind == 0) & np.all((parts.x >= box.min) & (parts.x <= box.max), axis=1)
+    inside = (parts.kind == ParticleKind.FLUID) & np.all((parts.x >= box.min) & (parts.x <= box.max), axis=1)
     inside &= parts.x[:, 2] < box.max[2] - 0.25 * p.dp  # not the clear water's first layer
     return case, p, parts.rho[inside], int(np.sum(inside))
 

@@ -7,6 +7,7 @@ harbour, which lifted the stones on it).
 """
 import numpy as np
 
+from sphdem.adapters.fluid_solver import ParticleKind
 from sphdem.adapters.warp_sph.geometry import build, hydrostatic_density, with_pinned
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.case import loads
@@ -45,7 +46,7 @@ def test_walls_and_pinned_particles_take_the_level_of_the_water_beside_them(tmp_
     p = derive(case)
     parts = build(case, p)
     x, up = parts.x, parts.x[:, 2]
-    floor = (parts.kind == 1) & (up < 0.0)
+    floor = (parts.kind == ParticleKind.WALL) & (up < 0.0)
     for lo, hi, surface in ((0.1, 0.8, 1.0), (1.2, 1.9, 0.4)):
         sel = floor & (x[:, 0] > lo) & (x[:, 0] < hi)
         assert sel.sum() > 20
