@@ -13,6 +13,7 @@ import warp as wp
 
 from .constants import WALL_SLOTS
 from .laws import restitution_damping_factor
+from .wall_contacts import ContactLaw, WallContacts, WallMeshes, WallMotion, WallPlanes, WallSlots
 
 
 def material_pairs(materials) -> np.ndarray:
@@ -152,15 +153,54 @@ def clump_arrays(clumps, device) -> dict:
 CLUMP_STATE = ("xcm", "vcm", "angmom", "quat", "omega", "fcm", "tcm")
 
 
-def wall_slots(n: int, device) -> tuple[list[dict], dict]:
+#: fields of a slot set, in the order checkpoints hold them
+SLOT_FIELDS = ("key", "normal", "shear")
+
+
+def wall_slots(n: int, device) -> tuple[list[WallSlots], WallContacts]:
     """Two sets of per-row wall-contact slots (each step reads one, writes the other), and
-    the force pass's per-slot force and scratch arrays."""
+    the force pass's per-slot records (what each contact touches, its force)."""
     k = n * WALL_SLOTS
-    sets = [{"key": wp.full(k, -1, dtype=wp.int32, device=device),
-             "normal": wp.zeros(k, dtype=wp.vec3d, device=device),
-             "shear": wp.zeros(k, dtype=wp.vec3d, device=device)} for _ in range(2)]
-    shared = {"force": wp.zeros(k, dtype=wp.vec3d, device=device)}
+    sets = []
+    for _ in range(2):
+        slots = WallSlots()
+        slots.key = wp.full(k, -1, dtype=wp.int32, device=device)
+        slots.normal = wp.zeros(k, dtype=wp.vec3d, device=device)
+        slots.shear = wp.zeros(k, dtype=wp.vec3d, device=device)
+        sets.append(slots)
+    found = WallContacts()
+    found.force = wp.zeros(k, dtype=wp.vec3d, device=device)
     for name, dt in (("overlap", wp.float64), ("kind", wp.int32), ("feat", wp.int32), ("tri", wp.int32),
-                     ("wall", wp.int32), ("mat", wp.int32)):
-        shared[f"sc_{name}"] = wp.zeros(k, dtype=dt, device=device)
-    return sets, shared
+                     ("wall", wp.int32), ("material", wp.int32)):
+        setattr(found, name, wp.zeros(k, dtype=dt, device=device))
+    return sets, found
+
+
+def wall_structs(d: dict) -> tuple[WallPlanes, WallMeshes, WallMotion]:
+    """The planes, triangles and wall motion of ``wall_arrays``'s dict as the structs the force
+    pass takes (the same arrays: assigning the dict's offsets moves the walls)."""
+    planes = WallPlanes()
+    planes.count = d["n_planes"]
+    for field, key in (("point", "pl_point"), ("normal", "pl_normal"), ("wall", "pl_wall"),
+                       ("material", "pl_material")):
+        setattr(planes, field, d[key])
+    meshes = WallMeshes()
+    for field in ("a", "b", "c", "key", "wall", "material", "verts", "edges", "normal"):
+        setattr(meshes, field, d[f"tri_{field}"])
+    for field in ("edge_verts", "edge_active", "vert_active"):
+        setattr(meshes, field, d[field])
+    motion = WallMotion()
+    motion.offset = d["wall_offset"]
+    motion.velocity = d["wall_vel"]
+    return planes, meshes, motion
+
+
+def contact_law(mat_pair, n_mat: int, dt: float, update: int, cap_total: int) -> ContactLaw:
+    """The contact law's table and settings of one force pass (update = 0: shear not advanced)."""
+    law = ContactLaw()
+    law.mat_pair = mat_pair
+    law.n_mat = n_mat
+    law.dt = dt
+    law.update = update
+    law.cap_total = cap_total
+    return law

@@ -20,8 +20,8 @@ from ..dem_build import build_particles
 from ..dem_engine import DemEngine
 from . import kernels_forces as kf
 from . import kernels_integrate as ki
-from .arrays import (CLUMP_STATE, ParticleArrays, bond_arrays, clump_arrays, material_pairs, wall_arrays,
-                     wall_slots)
+from .arrays import (CLUMP_STATE, SLOT_FIELDS, ParticleArrays, bond_arrays, clump_arrays, contact_law,
+                     material_pairs, wall_arrays, wall_slots, wall_structs)
 from .constants import WALL_SLOTS
 from .laws import restitution_damping_factor
 from .neighbours import Grid, PairLists, cell_size, skin_length
@@ -42,15 +42,32 @@ class WarpDem(DemEngine):
         wp.init()
         self.device = wp.get_device(device)
         self.spec = spec
-        self.particles = parts = build_particles(spec, "warp_dem")
-        n = parts.n
-        self._n = n
-        self._dt = float(spec.dt)
+        self._build_model(case)
         self._step = 0
         #: step after which the last displacement check was queued (its flags are read at the
         #: step after it) and the step after which the next one is due: the schedule depends
         #: only on the run, not on how the steps are split into step(n) calls
         self._check_step, self._check_due = 0, 0
+        self._allocate()
+        self.wall_offset_host = self.walls.offsets(0.0)
+        self.wall_vel_host = self.walls.velocities(0.0)
+        self._push_walls()
+
+        skin = skin_length(self.particles.radius, spec.warp_dem.skin)
+        lo, hi = self._grid_box(case)
+        self.lists = PairLists(self, Grid(lo, hi, cell_size(self.particles.radius, skin)), skin)
+        self.stepper = Stepper(self, spec.warp_dem.cuda_graphs)
+        self._set_check_limit()
+        self._place_members(set_x=True)
+        self.lists.rebuild()
+        self._setup_forces()  # LIGGGHTS set-up pass: forces for the first half kick, shear untouched
+
+    def _build_model(self, case) -> None:
+        """The host-side model: particles, walls, bonds and clumps of the case's [dem] section."""
+        spec = self.spec
+        self.particles = parts = build_particles(spec, "warp_dem")
+        self._n = parts.n
+        self._dt = float(spec.dt)
         self.ids = parts.ids
         self.group = parts.group
         self.group_names = parts.group_names
@@ -62,8 +79,11 @@ class WarpDem(DemEngine):
         self.fluid_domain = getattr(case, "domain", None)
         self.bonds = build_bonds(spec, parts)
         self.clumps = build_clumps(parts)
-        d = self.device
 
+    def _allocate(self) -> None:
+        """Device arrays of the model: particles (two sorted sets), loads, materials, walls,
+        bonds, clumps, wall-contact slots and the float32 outputs."""
+        parts, n, d, spec = self.particles, self._n, self.device, self.spec
         dmass = damping_masses(parts, self.clumps, spec.warp_dem.bonded_damping_mass)
         self.p = ParticleArrays.zeros(n, d)
         self.q = ParticleArrays.zeros(n, d)
@@ -81,27 +101,16 @@ class WarpDem(DemEngine):
         self.n_mat = len(spec.materials)
         self.cap_total = int(spec.warp_dem.tangential_limit == "total")
         self.walls_dev = wall_arrays(self.walls, d)
+        self.wall_planes, self.wall_meshes, self.wall_motion = wall_structs(self.walls_dev)
         self.bonds_dev = bond_arrays(self.bonds, d)
         self.clumps_dev = clump_arrays(self.clumps, d)
-        self.slot_sets, self.slot_shared = wall_slots(n, d)
+        self.slot_sets, self.wall_contacts = wall_slots(n, d)
         self.slot_parity = 0  # the set the next force pass reads; it writes the other
         self._out = {k: wp.zeros(n, dtype=wp.vec3, device=d) for k in ("x", "v", "w")}
         self._radii = wp.array(parts.radius.astype(np.float32), dtype=wp.float32, device=d) if n else \
             wp.zeros(0, dtype=wp.float32, device=d)
         vol = (4.0 / 3.0 * np.pi * parts.radius**3).astype(np.float32)
         self._volumes = wp.array(vol, dtype=wp.float32, device=d) if n else wp.zeros(0, dtype=wp.float32, device=d)
-        self.wall_offset_host = self.walls.offsets(0.0)
-        self.wall_vel_host = self.walls.velocities(0.0)
-        self._push_walls()
-
-        skin = skin_length(parts.radius, spec.warp_dem.skin)
-        lo, hi = self._grid_box(case)
-        self.lists = PairLists(self, Grid(lo, hi, cell_size(parts.radius, skin)), skin)
-        self.stepper = Stepper(self, spec.warp_dem.cuda_graphs)
-        self._set_check_limit()
-        self._place_members(set_x=True)
-        self.lists.rebuild()
-        self._setup_forces()  # LIGGGHTS set-up pass: forces for the first half kick, shear untouched
 
     # ---- DemEngine interface ---------------------------------------------------------------
     @property
@@ -169,9 +178,9 @@ class WarpDem(DemEngine):
         for k in ("inv", "ext_f", "ext_t"):
             st[k] = getattr(self, k).numpy()
         st["bond_shear"] = self.bonds_dev["shear"].numpy()
-        for k, a in self.slot_sets[self.slot_parity].items():
-            st[f"slot_{k}"] = a.numpy()
-        st["slot_force"] = self.slot_shared["force"].numpy()
+        for k in SLOT_FIELDS:
+            st[f"slot_{k}"] = getattr(self.slot_sets[self.slot_parity], k).numpy()
+        st["slot_force"] = self.wall_contacts.force.numpy()
         st["flags"] = self.stepper.flags_array()
         st["check"] = np.array([self._check_step, self._check_due])
         for k in CLUMP_STATE:
@@ -187,9 +196,9 @@ class WarpDem(DemEngine):
         for k in ("inv", "ext_f", "ext_t"):
             getattr(self, k).assign(state[k])
         self.bonds_dev["shear"].assign(state["bond_shear"])
-        for k, a in self.slot_sets[self.slot_parity].items():
-            a.assign(state[f"slot_{k}"])
-        self.slot_shared["force"].assign(state["slot_force"])
+        for k in SLOT_FIELDS:
+            getattr(self.slot_sets[self.slot_parity], k).assign(state[f"slot_{k}"])
+        self.wall_contacts.force.assign(state["slot_force"])
         self.stepper.set_flags(state["flags"])
         # checkpoints from before the schedule was saved were written with a check just queued
         self._check_step, self._check_due = (int(c) for c in state.get("check", (self._step, self._step)))
@@ -203,8 +212,8 @@ class WarpDem(DemEngine):
     # ---- Warp DEM extras ---------------------------------------------------------------
     def wall_forces(self) -> dict[str, np.ndarray]:
         """Total force (N) the particles exert on each wall primitive (box faces separately)."""
-        keys = self.slot_sets[self.slot_parity]["key"].numpy()
-        force = self.slot_shared["force"].numpy()
+        keys = self.slot_sets[self.slot_parity].key.numpy()
+        force = self.wall_contacts.force.numpy()
         labels = self.walls.key_labels()
         out = {label: np.zeros(3) for label in labels}
         ok = keys >= 0
@@ -276,20 +285,11 @@ class WarpDem(DemEngine):
             self._dt, update, self.cap_total, p.f, p.t])]
         if not self.walls.names:
             return out
-        w = self.walls_dev
-        old = self.slot_sets[self.slot_parity]
-        new = self.slot_sets[1 - self.slot_parity]
-        sh = self.slot_shared
+        law = contact_law(self.mat_pair, self.n_mat, self._dt, update, self.cap_total)
         out.append((kf.wall_forces, [
-            p.x, p.v, p.w, p.radius, p.dmass, p.material, p.row, self.mat_pair, self.n_mat,
-            w["n_planes"], w["pl_point"], w["pl_normal"], w["pl_wall"], w["pl_material"],
-            w["tri_a"], w["tri_b"], w["tri_c"], w["tri_key"], w["tri_wall"], w["tri_material"], w["tri_verts"],
-            w["tri_edges"], w["tri_normal"], w["edge_verts"], w["edge_active"], w["vert_active"], ls.cand_start,
-            ls.cand_tri,
-            w["wall_offset"], w["wall_vel"],
-            old["key"], old["normal"], old["shear"], new["key"], new["normal"], new["shear"],
-            sh["force"], sh["sc_overlap"], sh["sc_kind"], sh["sc_feat"], sh["sc_tri"], sh["sc_wall"], sh["sc_mat"],
-            self._dt, update, self.cap_total, p.f, p.t, ls.flag]))
+            p.x, p.v, p.w, p.radius, p.dmass, p.material, p.row, self.wall_planes, self.wall_meshes, self.wall_motion,
+            ls.cand_start, ls.cand_tri, self.slot_sets[self.slot_parity], self.slot_sets[1 - self.slot_parity],
+            self.wall_contacts, law, p.f, p.t, ls.flag]))
         return out
 
     def member_args(self, set_x: bool) -> list:
