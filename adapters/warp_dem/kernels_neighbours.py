@@ -91,6 +91,18 @@ def is_bonded(row_i: int, row_j: int, bond_start: wp.array(dtype=wp.int32),
     return 0
 
 
+@wp.func
+def previous_shear(o: int, rj: int, old_start: wp.array(dtype=wp.int32), old_row: wp.array(dtype=wp.int32),
+                   old_shear: wp.array(dtype=wp.vec3d)) -> wp.vec3d:
+    """Shear history (m) of the entry for partner row rj in the old list of particle o (old
+    sorted index), zero if the pair was not listed."""
+    h = wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
+    for q in range(old_start[o], old_start[o + 1]):
+        if old_row[q] == rj:
+            h = old_shear[q]
+    return h
+
+
 @wp.kernel
 def pair_search(x: wp.array(dtype=wp.vec3d), radius: wp.array(dtype=wp.float64),
                 clump: wp.array(dtype=wp.int32), row: wp.array(dtype=wp.int32),
@@ -147,12 +159,7 @@ def pair_search(x: wp.array(dtype=wp.vec3d), radius: wp.array(dtype=wp.float64),
                         e = base + k
                         nb_j[e] = j
                         nb_row[e] = rj
-                        h = wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
-                        o = src[s]
-                        for q in range(old_start[o], old_start[o + 1]):
-                            if old_row[q] == rj:
-                                h = old_shear[q]
-                        nb_shear[e] = h
+                        nb_shear[e] = previous_shear(src[s], rj, old_start, old_row, old_shear)
                     k += 1
     if fill == 0:
         counts[s] = k
