@@ -274,13 +274,13 @@ def fluid_boxes(g: Overflow, packing: Packing) -> str:
 def coupled_case(g: Overflow, packing: Packing, model: str, engine: str = "warp_dem") -> str:
     """The whole case file of one model ('permeable' or 'impermeable')."""
     g.check()
+    return (_coupled_header(g, packing, model) + _fluid_setup(g) + _water_walls_and_pump(g, packing)
+            + _gauges(g) + _run_and_coupling(g, model) + dem_section(g, packing, engine, "final", moving=True))
+
+
+def _coupled_header(g: Overflow, packing: Packing, model: str) -> str:
+    """Where the file comes from, the stations of the layout, the stones; the [case] table."""
     c0, c1 = g.x_caisson
-    lo, hi = domain(g)
-    out_lo, out_hi = g.outflow_box
-    in_lo, in_hi = g.inflow_box
-    exchange = max(1, round(g.dem_dt / g.sph_dt))
-    n_dem = g.sph_dt * exchange / g.dem_dt
-    probe_text = "\n".join(f'[[probes]]\nname = "{n}"\ntype = "{t}"\npoint = {_vec(p)}\n' for n, t, p in probes(g))
     mass_m, mass_a = g.mound_stone.mass(g.rock_density), g.armour_stone.mass(g.rock_density)
     return f"""# Tsunami overflow of a caisson breakwater: {model} model of the mound and armour.
 # Written by `python -m sphdem.validation.cases.overflow.geometry` from its configuration
@@ -296,7 +296,13 @@ def coupled_case(g: Overflow, packing: Packing, model: str, engine: str = "warp_
 name = "{g.name}_{model}"
 description = "tsunami overflow of a caisson breakwater on a rubble mound, {model} mound and armour"
 
-[domain]
+"""
+
+
+def _fluid_setup(g: Overflow) -> str:
+    """The [domain], [physics] and [sph] tables."""
+    lo, hi = domain(g)
+    return f"""[domain]
 min = {_vec(lo)}
 max = {_vec(hi)}
 {'periodic = ["y"]   # a slice of a long breakwater (choice); the DEM keeps side walls' if g.lateral == 'periodic' else ''}
@@ -313,7 +319,14 @@ integrator = "{g.integrator}"
 artificial_viscosity = {g.artificial_viscosity:g}   # choice: a small alpha for the falling nappe
 density_diffusion = "fourtakas"
 
-# Water at rest at t = 0, released like a dam break: the reservoir up to the caisson's seaward
+"""
+
+
+def _water_walls_and_pump(g: Overflow, packing: Packing) -> str:
+    """The water at rest (fluid boxes), the SPH walls and the recycling pump."""
+    out_lo, out_hi = g.outflow_box
+    in_lo, in_hi = g.inflow_box
+    return f"""# Water at rest at t = 0, released like a dam break: the reservoir up to the caisson's seaward
 # face, the mound's pores under the caisson, the harbour up to the downstream wall's crest.
 # Water inside the stones is laid at the number density of the packing's porosity (boxes
 # listed first win), as a staircase of 2 dp wide columns over the slopes.
@@ -327,10 +340,23 @@ outflow_max = {_vec(out_hi)}
 inflow_min = {_vec(in_lo)}
 inflow_max = {_vec(in_hi)}
 
-# Gauges: water_height measures the surface height above the gauge foot (level = foot z +
+"""
+
+
+def _gauges(g: Overflow) -> str:
+    """The [[probes]] tables with the comment that says how to read them."""
+    probe_text = "\n".join(f'[[probes]]\nname = "{n}"\ntype = "{t}"\npoint = {_vec(p)}\n' for n, t, p in probes(g))
+    return f"""# Gauges: water_height measures the surface height above the gauge foot (level = foot z +
 # value); the pressures sit in the mound under the caisson's two edges (seepage head).
 {probe_text}
-[run]
+"""
+
+
+def _run_and_coupling(g: Overflow, model: str) -> str:
+    """The [run], [output] and [coupling] tables; the model only changes the coupling's groups."""
+    exchange = max(1, round(g.dem_dt / g.sph_dt))
+    n_dem = g.sph_dt * exchange / g.dem_dt
+    return f"""[run]
 end_time = {g.end_time:g}
 
 [output]
@@ -348,7 +374,7 @@ settle_time = {g.fluid_settle_time:g}          # the water first relaxes around 
 # impermeable = one SPH particle pinned on each sphere (seed 4-1)
 groups = [{{ group = "mound", model = "{model}" }}, {{ group = "armour", model = "{model}" }}]
 
-{dem_section(g, packing, engine, "final", moving=True)}"""
+"""
 
 
 def settle_case(g: Overflow, packing: Packing, stage: str, end_time: float, extra_walls: str = "") -> str:
