@@ -162,9 +162,20 @@ def make_report(out_dir: Path, times: list[float] | None = None) -> dict:
     summary = {"case": info["case"].case.name, "t_first": t0, "t_last": t1,
                "groups": group_summary(disp, info["group_names"])}
     _stones_csv(disp, info["group_names"], rep / "stones.csv")
-    plt = _plt()
-
     s = series(out_dir)
+    summary.update(_levels_plot(s, info, rep))
+    if "recycled_mass_0" in s:
+        summary.update(_discharge_plot(s, info, rep))
+    _displacement_plot(disp, info["group_names"], t0, t1, rep)
+    summary["profile"] = _profile_plot(first["dem"], last["dem"], t0, t1, rep)
+    summary["images"] = [p.name for p in images]
+    (rep / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _levels_plot(s: dict, info: dict, rep: Path) -> dict:
+    """levels.png (gauge water levels against time); returns their final and second-half mean values."""
+    plt = _plt()
     lv = levels(s, info)
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, v in lv.items():
@@ -174,22 +185,30 @@ def make_report(out_dir: Path, times: list[float] | None = None) -> dict:
     fig.tight_layout()
     fig.savefig(rep / "levels.png", dpi=110)
     plt.close(fig)
-    summary["levels_final"] = {k: float(v[-1]) for k, v in lv.items()}
-    summary["levels_mean_second_half"] = {k: float(np.mean(v[len(v) // 2:])) for k, v in lv.items()}
+    return {"levels_final": {k: float(v[-1]) for k, v in lv.items()},
+            "levels_mean_second_half": {k: float(np.mean(v[len(v) // 2:])) for k, v in lv.items()}}
 
-    if "recycled_mass_0" in s:
-        tq, q = discharge(s["time"], s["recycled_mass_0"], info["rho"], info["width"])
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        ax.plot(tq, q)
-        ax.set(xlabel="t (s)", ylabel="q (m$^2$/s per m)", title="overflow discharge over the downstream wall (pump)")
-        fig.tight_layout()
-        fig.savefig(rep / "discharge.png", dpi=110)
-        plt.close(fig)
-        summary["recycled_volume_per_width"] = float(s["recycled_mass_0"][-1] / info["rho"] / info["width"])
-        summary["discharge_mean_second_half"] = float(np.mean(q[len(q) // 2:])) if len(q) else 0.0
 
+def _discharge_plot(s: dict, info: dict, rep: Path) -> dict:
+    """discharge.png (overflow discharge from the pump's recycled mass); returns the recycled
+    volume per width (m^2) and the second-half mean discharge (m^2/s)."""
+    plt = _plt()
+    tq, q = discharge(s["time"], s["recycled_mass_0"], info["rho"], info["width"])
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(tq, q)
+    ax.set(xlabel="t (s)", ylabel="q (m$^2$/s per m)", title="overflow discharge over the downstream wall (pump)")
+    fig.tight_layout()
+    fig.savefig(rep / "discharge.png", dpi=110)
+    plt.close(fig)
+    return {"recycled_volume_per_width": float(s["recycled_mass_0"][-1] / info["rho"] / info["width"]),
+            "discharge_mean_second_half": float(np.mean(q[len(q) // 2:])) if len(q) else 0.0}
+
+
+def _displacement_plot(disp, names, t0: float, t1: float, rep: Path) -> None:
+    """displacement.png: each stone's downstream displacement against its initial x."""
+    plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 3.5))
-    for gi, name in enumerate(info["group_names"]):
+    for gi, name in enumerate(names):
         sel = disp.of_group(gi)
         ax.scatter(disp.before.com[sel, 0], disp.d[sel, 0], s=6, c=COLOURS.get(name, "k"), label=name)
     ax.axhline(0, c="k", lw=0.5)
@@ -200,9 +219,13 @@ def make_report(out_dir: Path, times: list[float] | None = None) -> dict:
     fig.savefig(rep / "displacement.png", dpi=110)
     plt.close(fig)
 
-    edges, p0, p1 = profiles(first["dem"], last["dem"])
+
+def _profile_plot(dem0: dict, dem1: dict, t0: float, t1: float, rep: Path) -> dict:
+    """profile.png: the highest stone surface along the flume at t0 and t1; returns the eroded
+    and deposited areas (m^2) between them."""
+    plt = _plt()
+    edges, p0, p1 = profiles(dem0, dem1)
     lost, gained = eroded_area(p0, p1, edges[1] - edges[0])
-    summary["profile"] = {"eroded_area": lost, "deposited_area": gained}
     fig, ax = plt.subplots(figsize=(8, 3.5))
     mid = 0.5 * (edges[1:] + edges[:-1])
     ax.plot(mid, p0, "k-", label=f"t = {t0:.2f} s")
@@ -212,9 +235,7 @@ def make_report(out_dir: Path, times: list[float] | None = None) -> dict:
     fig.tight_layout()
     fig.savefig(rep / "profile.png", dpi=110)
     plt.close(fig)
-    summary["images"] = [p.name for p in images]
-    (rep / "summary.json").write_text(json.dumps(summary, indent=2))
-    return summary
+    return {"eroded_area": lost, "deposited_area": gained}
 
 
 def profiles(dem0: dict, dem1: dict, dx: float = 0.5):
