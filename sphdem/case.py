@@ -105,9 +105,10 @@ def _check_inside(domain: Domain, boxes, path: str, margin=((0.0,) * 3, (0.0,) *
 
 
 def loads(text: str, source: str = "<string>") -> Case:
-    """Parse case-file text; ``source`` names the file in messages and anchors relative paths."""
+    """Parse case-file text; ``source`` names the file in messages and anchors relative paths.
+    A byte-order mark at the start (as Windows editors write UTF-8) is skipped."""
     try:
-        table = tomllib.loads(text)
+        table = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{source}: not valid TOML: {e}") from None
     try:
@@ -121,9 +122,12 @@ def load(path: str | Path) -> Case:
     """Read and check the case file at ``path``."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(f"{p}: case file not found") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
-        raise InputError(f"{p}: cannot read case file ({e.__class__.__name__}: {e})") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{p}: not UTF-8 text (byte {e.start} is 0x{e.object[e.start]:02x}); "
+                         "save the case file as UTF-8") from None
+    except OSError as e:
+        raise InputError(f"{p}: cannot read case file ({e.__class__.__name__}: {e.strerror or e})") from None
     return loads(text, str(p))
