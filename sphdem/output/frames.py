@@ -1,9 +1,11 @@
-"""HDF5 frames plus an XDMF index that ParaView opens directly.
+"""HDF5 frames plus XDMF indexes that ParaView and meshio open directly.
 
 Each frame is its own file ``frames/frame_NNNNNN.h5``, written under a temporary name and
-renamed when complete, and the index ``frames.xdmf`` is rewritten the same way after each
-frame: a run killed at any moment leaves every earlier frame, and an index of them,
-readable. A frame holds one HDF5 group per block (``fluid``, ``walls``, ``dem``, ...), each
+renamed when complete, and the indexes are rewritten the same way after each frame: a run
+killed at any moment leaves every earlier frame, and an index of them, readable. The index
+``frames.xdmf`` holds every block of every frame (ParaView's multiblock time series); each
+block also has its own ``frames_<block>.xdmf`` in the layout ``meshio.xdmf.TimeSeriesReader``
+reads. A frame holds one HDF5 group per block (``fluid``, ``walls``, ``dem``, ...), each
 with ``position`` (n, 3) and any per-particle fields (n,) or (n, 3).
 """
 from __future__ import annotations
@@ -72,36 +74,63 @@ class FrameWriter:
         return final
 
     def _write_index(self) -> None:
-        lines = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "<Domain>",
-                 '<Grid Name="frames" GridType="Collection" CollectionType="Temporal">']
+        """frames.xdmf (every block of every frame, for ParaView) and one frames_<block>.xdmf per
+        block (that block's time series, for meshio)."""
+        lines = ['<Grid Name="frames" GridType="Collection" CollectionType="Temporal">']
         for time, name, layout in self.index:
             lines.append(f'  <Grid Name="{name[:-3]}" GridType="Collection" CollectionType="Spatial">')
             lines.append(f'    <Time Value="{time:.9g}"/>')
             for block, fields in layout.items():
-                n = fields["position"][0][0] if "position" in fields else 0
-                if n == 0:
-                    continue
-                lines.append(f'    <Grid Name={quoteattr(block)} GridType="Uniform">')
-                lines.append(f'      <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>')
-                lines.append('      <Geometry GeometryType="XYZ">')
-                lines.append("        " + _item(name, block, "position", fields["position"]))
-                lines.append("      </Geometry>")
-                for field, meta in fields.items():
-                    if field == "position":
-                        continue
-                    shape = meta[0]
-                    kind = "Vector" if len(shape) == 2 and shape[1] == 3 else "Scalar"
-                    if len(shape) > 1 and kind == "Scalar":
-                        kind = "Matrix"
-                    lines.append(f'      <Attribute Name={quoteattr(field)} AttributeType="{kind}" Center="Node">')
-                    lines.append("        " + _item(name, block, field, meta))
-                    lines.append("      </Attribute>")
-                lines.append("    </Grid>")
+                if _count(fields):
+                    lines += _block_grid(name, block, fields, topology=True, indent="    ")
             lines.append("  </Grid>")
-        lines += ["</Grid>", "</Domain>", "</Xdmf>", ""]
-        tmp = self.out_dir / "frames.xdmf.tmp"
-        tmp.write_text("\n".join(lines))
-        os.replace(tmp, self.out_dir / "frames.xdmf")
+        _write_xdmf(self.out_dir / "frames.xdmf", lines + ["</Grid>"])
+        for block in dict.fromkeys(b for _, _, layout in self.index for b in layout):
+            lines = [f'<Grid Name={quoteattr(block)} GridType="Collection" CollectionType="Temporal">']
+            for time, name, layout in self.index:
+                if _count(layout.get(block, {})):
+                    lines += _block_grid(name, block, layout[block], topology=False, indent="  ", time=time)
+            _write_xdmf(self.out_dir / f"frames_{block}.xdmf", lines + ["</Grid>"])
+
+
+def _count(fields: dict) -> int:
+    return fields["position"][0][0] if "position" in fields else 0
+
+
+def _block_grid(frame: str, block: str, fields: dict, topology: bool, indent: str, time=None) -> list[str]:
+    """One block of one frame as an XDMF Uniform grid of points.
+
+    ParaView's index gives the points a Polyvertex topology; meshio's time-series reader takes
+    no topology without a connectivity array, so its grids have none, carry their own time,
+    and repeat the positions as a ``position`` attribute: that reader reads the geometry of
+    the first frame only, and the attributes of every frame."""
+    name = quoteattr(block if topology else frame[:-3])
+    lines = [f'<Grid Name={name} GridType="Uniform">']
+    if time is not None:
+        lines.append(f'  <Time Value="{time:.9g}"/>')
+    if topology:
+        lines.append(f'  <Topology TopologyType="Polyvertex" NumberOfElements="{_count(fields)}" NodesPerElement="1"/>')
+    lines += ['  <Geometry GeometryType="XYZ">', "    " + _item(frame, block, "position", fields["position"]),
+              "  </Geometry>"]
+    for field, meta in fields.items():
+        if field == "position" and topology:
+            continue
+        shape = meta[0]
+        kind = "Vector" if len(shape) == 2 and shape[1] == 3 else "Scalar"
+        if len(shape) > 1 and kind == "Scalar":
+            kind = "Matrix"
+        lines.append(f'  <Attribute Name={quoteattr(field)} AttributeType="{kind}" Center="Node">')
+        lines.append("    " + _item(frame, block, field, meta))
+        lines.append("  </Attribute>")
+    return [indent + ln for ln in lines + ["</Grid>"]]
+
+
+def _write_xdmf(path: Path, grids: list[str]) -> None:
+    """An XDMF file holding ``grids`` in its one Domain, written under a temporary name first."""
+    lines = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "<Domain>", *grids, "</Domain>", "</Xdmf>", ""]
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines))
+    os.replace(tmp, path)
 
 
 def _layout(f: h5py.File) -> dict:
