@@ -34,6 +34,11 @@ def discover() -> list[ValidationCase]:
     return found
 
 
+def case_names() -> list[str]:
+    """Names of the registered cases, from the package's folders (for the help: nothing imported)."""
+    return sorted(m.name for m in pkgutil.iter_modules(cases_pkg.__path__) if m.ispkg)
+
+
 def _missing(needs) -> str | None:
     for need in needs:
         if need == "liggghts":
@@ -128,7 +133,8 @@ def add_arguments(parser):
     parser.add_argument("--quick", action="store_true", help="coarse versions that fit 2 CPU cores (CI)")
     parser.add_argument("--device", choices=["cpu", "cuda"], default=None, help="Warp device")
     parser.add_argument("--out", default="report", help="report folder (default: report)")
-    parser.add_argument("--case", action="append", help="run only this case (repeatable)")
+    parser.add_argument("--case", action="append", metavar="NAME",
+                        help="run only this case (repeatable): " + ", ".join(case_names()))
 
 
 def main(args) -> int:
