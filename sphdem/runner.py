@@ -6,18 +6,25 @@ module owns everything around it: output folder, frames, probe series, checkpoin
 """
 from __future__ import annotations
 
+import io
 import json
 import math
+import shlex
 import shutil
 import time as _time
 from pathlib import Path
 from typing import Protocol
 
 from .case import Case, load
-from .errors import InputError, SimulationAborted
+from .errors import EngineFailure, InputError, SimulationAborted
 from .output import FrameWriter, SeriesWriter, load_checkpoint, save_checkpoint
+from .output.checkpoint import NAME as CHECKPOINT, case_record, check_same_case
+from .output.folder import check_writable, checkpoint_time, clear_for_new_run, frame_files, kept
 from .progress import Progress
 from .schema import dumps
+
+#: wall time between the progress ticks of a run advanced in pieces, s
+TICK = 1.0
 
 
 class Simulation(Protocol):
@@ -102,25 +109,53 @@ def run_case(case: Case, device: str, out_dir: Path, resume: bool = False, force
              quiet: bool = False) -> dict:
     """Run ``case`` into ``out_dir``; returns the run summary (also written to run.json)."""
     out_dir = Path(out_dir)
-    ckpt = None
-    if resume:
-        ckpt = load_checkpoint(out_dir)
-        if ckpt is None:
-            raise InputError(f"--resume: {out_dir} holds no checkpoint to resume from")
-    elif out_dir.exists() and any(out_dir.iterdir()):
-        if not force:
-            raise InputError(f"--out: {out_dir} already holds output; use --resume to continue that run, "
-                             "--force to overwrite it, or another --out folder")
-        shutil.rmtree(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if not resume:
-        write_case(case, out_dir / "case.toml")
+    ckpt = _prepare_output(case, out_dir, resume, force, (lambda *a: None) if quiet else print)
 
-    sim = make_simulation(case, device, out_dir)
     try:
-        return _loop(case, sim, device, out_dir, ckpt, quiet)
-    finally:
-        sim.close()
+        sim = make_simulation(case, device, out_dir)
+        try:
+            return _loop(case, sim, device, out_dir, ckpt, quiet)
+        finally:
+            sim.close()
+    except EngineFailure as e:
+        raise e.with_kept(_kept_note(case, out_dir)) from None
+
+
+def _prepare_output(case: Case, out_dir: Path, resume: bool, force: bool, log):
+    """Check the output folder before any work and write the case that runs into it; on resume
+    also read the checkpoint and check that it was written by this case. Returns the checkpoint."""
+    if not resume:
+        check_writable(out_dir)
+        clear_for_new_run(out_dir, force)
+        write_case(case, out_dir / "case.toml")
+        return None
+    check_writable(out_dir, must_exist=True)
+    ckpt = load_checkpoint(out_dir)
+    if ckpt is None:
+        raise InputError(f"--resume: {out_dir} holds no checkpoint to resume from")
+    changed = check_same_case(ckpt[1], case, out_dir / CHECKPOINT)
+    t_end, t_ckpt = end_time(case), float(ckpt[1]["time"])
+    if t_end < t_ckpt * (1 - 1e-12):
+        key = "run.end_time" if case.run is not None else "dem.end_time"
+        raise InputError(f"{case.source or 'the case'}: {key}: {t_end:g} s lies before the time of the "
+                         f"checkpoint to resume from, t = {t_ckpt:.6g} s ({out_dir / CHECKPOINT})")
+    if changed == ["(no record)"]:
+        log(f"note: {out_dir / CHECKPOINT} does not record the case that wrote it: the case is not compared")
+    elif changed:
+        log(f"resuming with changed {', '.join(changed)}")
+    write_case(case, out_dir / "case.toml")
+    return ckpt
+
+
+def _kept_note(case: Case, out_dir: Path) -> str:
+    """What a run that failed left in its folder, and the command that goes on from there."""
+    what = f"kept in {out_dir}: {kept(out_dir)}"
+    command = f"sphdem run {shlex.quote(case.source) if case.source else 'CASE'} --out {shlex.quote(str(out_dir))}"
+    if checkpoint_time(out_dir) is not None:
+        return f"{what}; continue with: {command} --resume"
+    if frame_files(out_dir):
+        return f"{what} (output.checkpoint_interval sets how often one is written); start again with: {command} --force"
+    return f"{what}; run again with: {command}"
 
 
 def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
@@ -129,7 +164,11 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
     resume_time = None
     if ckpt is not None:
         arrays, meta = ckpt
-        sim.load_state(arrays, meta["simulation"])
+        try:
+            sim.load_state(arrays, meta["simulation"])
+        except (KeyError, ValueError, IndexError, TypeError) as e:
+            raise InputError(f"--resume: {out_dir / CHECKPOINT} does not hold the state this case's simulation "
+                             f"saves ({type(e).__name__}: {e}); nothing in {out_dir} was changed") from None
         resume_time = sim.time
         log(f"resuming at t = {sim.time:.6g} s (step {sim.steps})")
     log(sim.describe())
@@ -152,14 +191,16 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
         if series:
             series.append(sim.time, sim.probe_values())
 
-    progress = Progress(t_end, start_time=sim.time, start_step=sim.steps,
-                        stream=open("/dev/null", "w") if quiet else None)
+    progress = Progress(t_end, start_time=sim.time, start_step=sim.steps, stream=io.StringIO() if quiet else None)
+    chunk_dt = _whole_step(sim)
+    if chunk_dt is None and not quiet:
+        progress.watch(lambda: (sim.time, sim.steps))
     wall0 = _time.perf_counter()
     steps0 = sim.steps
     try:
         while sim.time < t_end - tol:
             target = min(v[0] for v in pending.values() if v)
-            sim.advance(target)
+            _advance(sim, target, chunk_dt, progress)
             progress.update(sim.time, sim.steps)
             for kind, times in pending.items():
                 while times and times[0] <= sim.time + tol:
@@ -169,7 +210,7 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
                     elif kind == "probe" and series:
                         series.append(sim.time, sim.probe_values())
                     elif kind == "checkpoint":
-                        _checkpoint(sim, out_dir, log, required=out.checkpoint_interval > 0)
+                        _checkpoint(case, sim, out_dir, log, required=out.checkpoint_interval > 0)
     except SimulationAborted:
         frames.write(sim.time, sim.steps, sim.frame_blocks(), attrs={"aborted": 1})
         raise
@@ -188,7 +229,32 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
     return summary
 
 
-def _checkpoint(sim, out_dir: Path, log, required: bool) -> None:
+def _whole_step(sim) -> float | None:
+    """The DEM step of a DEM-only run, which the run loop may advance in pieces of whole steps (the
+    engines step the same whether asked for n steps at once or in parts); None for any other."""
+    from sphdem.adapters.dem_simulation import DemSimulation
+
+    return sim.dt if isinstance(sim, DemSimulation) else None
+
+
+def _advance(sim, target: float, dt: float | None, progress: Progress) -> None:
+    """``sim.advance(target)``; with ``dt``, in pieces of whole steps of about TICK s of wall time
+    each, so that progress ticks while a long interval runs."""
+    if dt is None:
+        sim.advance(target)
+        return
+    left, size = int(round((target - sim.time) / dt)), 1
+    while left > 0:
+        k = min(size, left)
+        t0 = _time.perf_counter()
+        sim.advance(target if k == left else sim.time + k * dt)
+        left -= k
+        progress.update(sim.time, sim.steps)
+        spent = _time.perf_counter() - t0
+        size = max(1, min(4 * k, int(k * TICK / spent) if spent > 0 else 4 * k))
+
+
+def _checkpoint(case: Case, sim, out_dir: Path, log, required: bool) -> None:
     """Write a checkpoint; the automatic one at the end is skipped (with a note) for engines that
     cannot save their state, a requested one is an error."""
     try:
@@ -198,16 +264,36 @@ def _checkpoint(sim, out_dir: Path, log, required: bool) -> None:
             raise InputError(f"output.checkpoint_interval: {e}") from None
         log(f"note: no checkpoint written ({e})")
         return
-    save_checkpoint(out_dir, arrays, {"simulation": meta, "time": sim.time})
+    save_checkpoint(out_dir, arrays, {"simulation": meta, "time": sim.time, "case": case_record(case)})
+
+
+EXIT_CODES = """\
+exit codes (docs/cli.md says what is kept in each case):
+  0    the run reached its end time
+  2    bad input: a case-file key, a file, an option or the output folder (one message naming it);
+       nothing already in --out is lost
+  3    the run stopped because the solution became unphysical; the state at that moment is
+       written as a last frame
+  4    an engine failed while running (LIGGGHTS died or erred, a Warp/CUDA error); the frames and
+       the checkpoint written so far are kept, and the message gives the command that continues
+  130  interrupted (Ctrl-C); the frames and the checkpoint written so far are kept
+  1    an error in sphdem itself (a traceback): please report it"""
 
 
 def add_arguments(parser):
+    import argparse
+
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXIT_CODES
     parser.add_argument("case", help="case file (TOML)")
     parser.add_argument("--device", choices=["cpu", "cuda"], default=None,
                         help="Warp device (default: cuda when available, else cpu)")
     parser.add_argument("--out", default=None, help="output folder (default: out/<case name>)")
-    parser.add_argument("--resume", action="store_true", help="continue from the output folder's checkpoint")
-    parser.add_argument("--force", action="store_true", help="overwrite an output folder that holds a run")
+    again = parser.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="continue from the output folder's checkpoint (the same case; only run.end_time, "
+                       "dem.end_time and output.*_interval may change)")
+    again.add_argument("--force", action="store_true", help="overwrite an output folder that holds a run")
 
 
 def main(args) -> int:
