@@ -168,7 +168,7 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
             sim.load_state(arrays, meta["simulation"])
         except (KeyError, ValueError, IndexError, TypeError) as e:
             raise InputError(f"--resume: {out_dir / CHECKPOINT} does not hold the state this case's simulation "
-                             f"saves ({type(e).__name__}: {e}); nothing in {out_dir} was changed") from None
+                             f"saves ({type(e).__name__}: {e}); its frames and checkpoint are left as they are") from None
         resume_time = sim.time
         log(f"resuming at t = {sim.time:.6g} s (step {sim.steps})")
     log(sim.describe())

@@ -58,8 +58,8 @@ def load_checkpoint(out_dir: str | Path) -> tuple[dict[str, np.ndarray], dict] |
 
 
 def _unreadable(path: Path, reason: str) -> InputError:
-    return InputError(f"--resume: {path} cannot be read ({reason}); nothing in {path.parent} was changed; "
-                      "rerun with --force to start the run again")
+    return InputError(f"--resume: {path} cannot be read ({reason}); the frames in {path.parent} are left as "
+                      "they are; rerun with --force to start the run again")
 
 
 # ---- the case that made a checkpoint --------------------------------------------------------
