@@ -161,16 +161,7 @@ def _kept_note(case: Case, out_dir: Path) -> str:
 def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
     log = (lambda *a: None) if quiet else print
     t_end = end_time(case)
-    resume_time = None
-    if ckpt is not None:
-        arrays, meta = ckpt
-        try:
-            sim.load_state(arrays, meta["simulation"])
-        except (KeyError, ValueError, IndexError, TypeError) as e:
-            raise InputError(f"--resume: {out_dir / CHECKPOINT} does not hold the state this case's simulation "
-                             f"saves ({type(e).__name__}: {e}); its frames and checkpoint are left as they are") from None
-        resume_time = sim.time
-        log(f"resuming at t = {sim.time:.6g} s (step {sim.steps})")
+    resume_time = _restore(sim, ckpt, out_dir, log) if ckpt is not None else None
     log(sim.describe())
     if ckpt is None and hasattr(sim, "prepare"):
         sim.prepare()  # e.g. relaxation of the fluid around fixed spheres before t = 0
@@ -191,16 +182,13 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
         if series:
             series.append(sim.time, sim.probe_values())
 
-    progress = Progress(t_end, start_time=sim.time, start_step=sim.steps, stream=io.StringIO() if quiet else None)
-    chunk_dt = _whole_step(sim)
-    if chunk_dt is None and not quiet:
-        progress.watch(lambda: (sim.time, sim.steps))
+    progress, advance = _start_progress(sim, t_end, quiet)
     wall0 = _time.perf_counter()
     steps0 = sim.steps
     try:
         while sim.time < t_end - tol:
             target = min(v[0] for v in pending.values() if v)
-            _advance(sim, target, chunk_dt, progress)
+            advance(target)
             progress.update(sim.time, sim.steps)
             for kind, times in pending.items():
                 while times and times[0] <= sim.time + tol:
@@ -229,6 +217,31 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
     return summary
 
 
+def _restore(sim, ckpt, out_dir: Path, log) -> float:
+    """Load the checkpoint's state into ``sim``; returns the time it resumes from."""
+    arrays, meta = ckpt
+    try:
+        sim.load_state(arrays, meta["simulation"])
+    except (KeyError, ValueError, IndexError, TypeError) as e:
+        raise InputError(f"--resume: {out_dir / CHECKPOINT} does not hold the state this case's simulation "
+                         f"saves ({type(e).__name__}: {e}); its frames and checkpoint are left as they are") from None
+    log(f"resuming at t = {sim.time:.6g} s (step {sim.steps})")
+    return sim.time
+
+
+def _start_progress(sim, t_end: float, quiet: bool):
+    """The progress display and the advance that lets it tick on wall time: in pieces of whole steps
+    where that is exact, else one call per output time with a thread reading the clock."""
+    progress = Progress(t_end, start_time=sim.time, start_step=sim.steps, stream=io.StringIO() if quiet else None)
+    dt = _whole_step(sim)
+    if dt is not None:
+        pieces = _Pieces(sim, dt)
+        return progress, lambda target: pieces.advance(target, progress)
+    if not quiet:
+        progress.watch(lambda: (sim.time, sim.steps))
+    return progress, sim.advance
+
+
 def _whole_step(sim) -> float | None:
     """The DEM step of a DEM-only run, which the run loop may advance in pieces of whole steps (the
     engines step the same whether asked for n steps at once or in parts); None for any other."""
@@ -237,21 +250,26 @@ def _whole_step(sim) -> float | None:
     return sim.dt if isinstance(sim, DemSimulation) else None
 
 
-def _advance(sim, target: float, dt: float | None, progress: Progress) -> None:
-    """``sim.advance(target)``; with ``dt``, in pieces of whole steps of about TICK s of wall time
-    each, so that progress ticks while a long interval runs."""
-    if dt is None:
-        sim.advance(target)
-        return
-    left, size = int(round((target - sim.time) / dt)), 1
-    while left > 0:
-        k = min(size, left)
-        t0 = _time.perf_counter()
-        sim.advance(target if k == left else sim.time + k * dt)
-        left -= k
-        progress.update(sim.time, sim.steps)
-        spent = _time.perf_counter() - t0
-        size = max(1, min(4 * k, int(k * TICK / spent) if spent > 0 else 4 * k))
+class _Pieces:
+    """Advances a simulation of fixed step ``dt`` in pieces of whole steps of about TICK s of wall
+    time each, so that progress ticks while a long interval between outputs runs. The piece size
+    is learnt as it goes and kept from one interval to the next."""
+
+    def __init__(self, sim, dt: float):
+        self.sim, self.dt, self.size = sim, dt, 1
+
+    def advance(self, target: float, progress: Progress) -> None:
+        sim = self.sim
+        left = int(round((target - sim.time) / self.dt))
+        while left > 0:
+            k = min(self.size, left)
+            t0 = _time.perf_counter()
+            sim.advance(target if k == left else sim.time + k * self.dt)
+            left -= k
+            progress.update(sim.time, sim.steps)
+            spent = _time.perf_counter() - t0
+            if k == self.size:  # a whole piece: its time says how large the next may be
+                self.size = max(1, min(4 * k, int(k * TICK / spent) if spent > 0 else 4 * k))
 
 
 def _checkpoint(case: Case, sim, out_dir: Path, log, required: bool) -> None:
