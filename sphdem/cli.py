@@ -65,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     except (SimulationAborted, EngineFailure) as e:
         print(f"sphdem {args.command}: {e}", file=sys.stderr)
         return e.exit_code
-    except KeyboardInterrupt:
-        print(f"sphdem {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:  # a run says what it kept
+        print(f"sphdem {args.command}: interrupted" + (f"\n  {e}" if str(e) else ""), file=sys.stderr)
         return 130
 
 

@@ -119,6 +119,8 @@ def run_case(case: Case, device: str, out_dir: Path, resume: bool = False, force
             sim.close()
     except EngineFailure as e:
         raise e.with_kept(_kept_note(case, out_dir)) from None
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(_kept_note(case, out_dir)) from None
 
 
 def _prepare_output(case: Case, out_dir: Path, resume: bool, force: bool, log):

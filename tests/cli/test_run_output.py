@@ -200,6 +200,33 @@ def test_an_engine_failure_before_any_checkpoint_says_how_to_start_again(tmp_pat
                         f"sets how often one is written); start again with: sphdem run {case} --out {out} --force")
 
 
+def test_an_interrupted_run_says_what_it_kept(tmp_path, monkeypatch):
+    import sphdem.runner as runner
+
+    case = tmp_path / "case.toml"
+    case.write_text(DEM_LONG)
+    real = runner.make_simulation
+
+    def interrupted(case_, device, out_dir):
+        sim = real(case_, device, out_dir)
+        advance = sim.advance
+
+        def ctrl_c_after_the_checkpoint(until):
+            if sim.time > 0.0015:
+                raise KeyboardInterrupt
+            advance(until)
+        sim.advance = ctrl_c_after_the_checkpoint
+        return sim
+
+    monkeypatch.setattr(runner, "make_simulation", interrupted)
+    out = tmp_path / "out"
+    rc, err = run(case, "--out", out)
+    assert rc == 130 and message_lines(err) == [
+        "sphdem run: interrupted",
+        f"  kept in {out}: 3 frame(s) up to t = 0.002 s, checkpoint.npz at t = 0.002 s; "
+        f"continue with: sphdem run {case} --out {out} --resume"]
+
+
 # ---- frames through meshio ----------------------------------------------------------------------------
 
 def check_frames_read_through_meshio(out) -> set[str]:
