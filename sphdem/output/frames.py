@@ -85,7 +85,7 @@ class FrameWriter:
                     lines += _block_grid(name, block, fields, topology=True, indent="    ")
             lines.append("  </Grid>")
         _write_xdmf(self.out_dir / "frames.xdmf", lines + ["</Grid>"])
-        for block in dict.fromkeys(b for _, _, layout in self.index for b in layout):
+        for block in dict.fromkeys(b for _, _, layout in self.index for b, fields in layout.items() if _count(fields)):
             lines = [f'<Grid Name={quoteattr(block)} GridType="Collection" CollectionType="Temporal">']
             for time, name, layout in self.index:
                 if _count(layout.get(block, {})):
