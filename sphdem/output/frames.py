@@ -5,7 +5,8 @@ renamed when complete, and the indexes are rewritten the same way after each fra
 killed at any moment leaves every earlier frame, and an index of them, readable. The index
 ``frames.xdmf`` holds every block of every frame (ParaView's multiblock time series); each
 block also has its own ``frames_<block>.xdmf`` in the layout ``meshio.xdmf.TimeSeriesReader``
-reads. A frame holds one HDF5 group per block (``fluid``, ``walls``, ``dem``, ...), each
+reads. Times are written exactly (shortest round-trip decimal), so a reader gets each frame's
+own time back. A frame holds one HDF5 group per block (``fluid``, ``walls``, ``dem``, ...), each
 with ``position`` (n, 3) and any per-particle fields (n,) or (n, 3).
 """
 from __future__ import annotations
@@ -79,7 +80,7 @@ class FrameWriter:
         lines = ['<Grid Name="frames" GridType="Collection" CollectionType="Temporal">']
         for time, name, layout in self.index:
             lines.append(f'  <Grid Name="{name[:-3]}" GridType="Collection" CollectionType="Spatial">')
-            lines.append(f'    <Time Value="{time:.9g}"/>')
+            lines.append(f'    <Time Value="{float(time)!r}"/>')
             for block, fields in layout.items():
                 if _count(fields):
                     lines += _block_grid(name, block, fields, topology=True, indent="    ")
@@ -107,7 +108,7 @@ def _block_grid(frame: str, block: str, fields: dict, topology: bool, indent: st
     name = quoteattr(block if topology else frame[:-3])
     lines = [f'<Grid Name={name} GridType="Uniform">']
     if time is not None:
-        lines.append(f'  <Time Value="{time:.9g}"/>')
+        lines.append(f'  <Time Value="{float(time)!r}"/>')
     if topology:
         lines.append(f'  <Topology TopologyType="Polyvertex" NumberOfElements="{_count(fields)}" NodesPerElement="1"/>')
     lines += ['  <Geometry GeometryType="XYZ">', "    " + _item(frame, block, "position", fields["position"]),

@@ -255,7 +255,8 @@ def check_frames_read_through_meshio(out) -> set[str]:
 
 def test_every_block_of_every_frame_reads_back_through_meshio(tmp_path):
     fluid = tmp_path / "fluid.toml"
-    fluid.write_text(FLUID.replace("end_time = 0.1", "end_time = 0.02\n[output]\nframe_interval = 0.01"))
+    # frames every 1/300 s: times that 9 digits do not hold exactly
+    fluid.write_text(FLUID.replace("end_time = 0.1", "end_time = 0.01\n[output]\nframe_interval = 0.0033333333333333335"))
     dem = tmp_path / "dem.toml"
     dem.write_text(ONE_SPHERE.format(engine="warp_dem"))
     assert run(fluid, "--out", tmp_path / "f")[0] == 0 and run(dem, "--out", tmp_path / "d")[0] == 0
