@@ -17,7 +17,7 @@ import warp as wp
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, FluidState, Neighbours, ParticleKind
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
 from sphdem.adapters.neighbours.wendland import kernel_constants
-from sphdem.errors import SimulationAborted
+from sphdem.errors import SimulationAborted, raise_if_device_error
 
 from . import kernels_grid as kg
 from . import kernels_integrate as ki
@@ -304,10 +304,17 @@ class SphSolver(FluidSolver):
         return self._steps
 
     def sync(self) -> None:
-        """Read time and step count from the device; raise SimulationAborted on faults."""
-        self._time = float(self.time_d.numpy()[0])
-        self._steps = int(self.steps_d.numpy()[0])
-        if int(self.faults.count.numpy()[0]) > 0:
+        """Read time and step count from the device; raise SimulationAborted on faults, and
+        EngineFailure where the device failed (a kernel of the steps since the last sync, or
+        memory) - the reads here are where such an error surfaces."""
+        try:
+            time, steps, faults = float(self.time_d.numpy()[0]), int(self.steps_d.numpy()[0]), \
+                int(self.faults.count.numpy()[0])
+        except RuntimeError as e:
+            raise_if_device_error(e, f"SPH on {self.device}", self._steps, self._time)
+            raise
+        self._time, self._steps = time, steps
+        if faults > 0:
             raise self._aborted()
 
     def advance(self, until: float) -> None:
@@ -322,16 +329,20 @@ class SphSolver(FluidSolver):
             self.sync()
 
     def _aborted(self) -> SimulationAborted:
+        """The faults of the steps since the last sync: the run stops at the time just read (the
+        last frame's), the first report may be older; the kernels count every report and keep the
+        first MAX_BAD."""
         f = self.faults
-        count = min(int(f.count.numpy()[0]), ki.MAX_BAD)
+        reports = int(f.count.numpy()[0])
+        count = min(reports, ki.MAX_BAD)
         ids, why = f.id.numpy()[:count], f.reason.numpy()[:count]
         pos, rho, when = f.position.numpy()[:count], f.density.numpy()[:count], f.time.numpy()[:count]
         particles = [{"id": int(i), "position": tuple(float(c) for c in x), "density": float(r), "time": float(t)}
                      for i, x, r, t in zip(ids, pos, rho, when)]
         reasons = sorted({REASONS[int(w)] for w in why})
-        t0 = float(when.min()) if count else self._time
-        return SimulationAborted(", ".join(reasons) + f" ({int(f.count.numpy()[0])} particle reports)",
-                                 t0, self._steps, particles)
+        first = float(when.min()) if count else self._time
+        return SimulationAborted(", ".join(reasons), self._time, self._steps, particles, first_time=first,
+                                 reports=reports)
 
     def restart_clock(self) -> None:
         """Time and step count back to zero, fluid at rest (the end of a relaxation)."""
