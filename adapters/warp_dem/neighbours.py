@@ -87,6 +87,15 @@ class PairLists:
 
     # -- how ------------------------------------------------------------------------------
     def rebuild(self) -> None:
+        """Re-sort and rebuild the lists; the host waits here for the pair count, and the lists may
+        grow: a device that fails or runs out of memory gives an EngineFailure."""
+        try:
+            self._rebuild()
+        except RuntimeError as e:
+            self.eng.stepper.raise_if_device_error(e)
+            raise
+
+    def _rebuild(self) -> None:
         eng = self.eng
         n = eng.n
         d = self.device

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import warp as wp
 
+from sphdem.errors import raise_if_device_error
+
 from . import kernels_integrate as ki
 from . import kernels_neighbours as kn
 
@@ -66,26 +68,34 @@ class Stepper:
 
     def run(self, phase: str) -> None:
         key = f"{phase}{self.eng.slot_parity}"
-        graph = self._graphs.get(key)
-        if graph is not None:
-            wp.capture_launch(graph)
-            return
-        cmds = self._cmds.get(key)
-        if cmds is None:
-            cmds = self._cmds[key] = self._record(phase)
-        if self.use_graphs and key in self._seen and key not in self._uncapturable:  # capture on the second use
-            try:
-                with wp.ScopedCapture(device=self.device, force_module_load=False) as cap:
-                    for c in cmds:
-                        c.launch()
-                self._graphs[key] = cap.graph
-                wp.capture_launch(cap.graph)
+        try:
+            graph = self._graphs.get(key)
+            if graph is not None:
+                wp.capture_launch(graph)
                 return
-            except Exception:  # noqa: BLE001 - capture is an optimisation; plain launches stay correct
-                self._uncapturable.add(key)
-        self._seen.add(key)
-        for c in cmds:
-            c.launch()
+            cmds = self._cmds.get(key)
+            if cmds is None:
+                cmds = self._cmds[key] = self._record(phase)
+            if self.use_graphs and key in self._seen and key not in self._uncapturable:  # capture on the second use
+                try:
+                    with wp.ScopedCapture(device=self.device, force_module_load=False) as cap:
+                        for c in cmds:
+                            c.launch()
+                    self._graphs[key] = cap.graph
+                    wp.capture_launch(cap.graph)
+                    return
+                except Exception:  # noqa: BLE001 - capture is an optimisation; plain launches stay correct
+                    self._uncapturable.add(key)
+            self._seen.add(key)
+            for c in cmds:
+                c.launch()
+        except RuntimeError as e:  # a graph launch that fails, or memory for a recording
+            self.raise_if_device_error(e)
+            raise
+
+    def raise_if_device_error(self, e: BaseException) -> None:
+        """EngineFailure naming Warp DEM, its device and its step for Warp's error of a failing device."""
+        raise_if_device_error(e, f"Warp DEM on {self.device}", self.eng.steps, self.eng.time)
 
     def after_batch(self) -> None:
         """Queue the displacement check, the copy of the flags to the host (and an event to wait
@@ -97,16 +107,23 @@ class Stepper:
     def flags(self) -> tuple[int, bool, bool, int]:
         """(steps the lists stay valid for, wall-slot overflow, non-finite, steps valid if
         rebuilt) of the last completed batch."""
-        if self.event is not None:
-            wp.synchronize_event(self.event)
-        f = self.flag_host.numpy()
+        f = self._read_flags()
         return int(f[0]), bool(f[1]), bool(f[2]), int(f[3])
 
     def flags_array(self):
         """The pending flags (for checkpoints)."""
-        if self.event is not None:
-            wp.synchronize_event(self.event)
-        return self.flag_host.numpy().copy()
+        return self._read_flags().copy()
+
+    def _read_flags(self):
+        """The flags on the host once the batch that wrote them is done: the host's one wait on
+        the device per batch, where a kernel that failed in the batch surfaces."""
+        try:
+            if self.event is not None:
+                wp.synchronize_event(self.event)
+            return self.flag_host.numpy()
+        except RuntimeError as e:
+            self.raise_if_device_error(e)
+            raise
 
     def set_flags(self, values) -> None:
         self.flag_host.assign(values)
