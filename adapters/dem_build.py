@@ -54,19 +54,60 @@ class DemParticles:
         return self.density * 4.0 / 3.0 * math.pi * self.radius**3
 
 
-def lattice_positions(s: DemSpheres) -> np.ndarray:
-    """Simple cubic lattice filling [min + r, max - r] at the given spacing (default 2 r)."""
+def lattice_counts(s: DemSpheres) -> list[int]:
+    """Spheres along x, y, z of the simple cubic lattice filling [min + r, max - r] at the given
+    spacing (default 2 r); counted without making it, whatever its size."""
     step = s.spacing or 2.0 * s.radius
-    axes = []
+    counts = []
     for i in range(3):
         lo, hi = s.min[i] + s.radius, s.max[i] - s.radius
         # a region exactly one sphere wide must give one sphere despite rounding of min + r, max - r
-        count = int(math.floor((hi - lo) / step + 1e-9)) + 1 if hi >= lo - 1e-9 * step else 0
-        axes.append(lo + step * np.arange(count))
+        counts.append(int(math.floor((hi - lo) / step + 1e-9)) + 1 if hi >= lo - 1e-9 * step else 0)
+    return counts
+
+
+def lattice_axes(s: DemSpheres) -> list[np.ndarray]:
+    """Centre coordinates along x, y, z of that lattice."""
+    step = s.spacing or 2.0 * s.radius
+    return [(s.min[i] + s.radius) + step * np.arange(count) for i, count in enumerate(lattice_counts(s))]
+
+
+def lattice_positions(s: DemSpheres) -> np.ndarray:
+    """Simple cubic lattice filling [min + r, max - r] at the given spacing (default 2 r)."""
+    axes = lattice_axes(s)
     if any(len(a) == 0 for a in axes):
         return np.zeros((0, 3))
     g = np.meshgrid(*axes, indexing="ij")
     return np.stack([c.ravel(order="F") for c in g], axis=1)
+
+
+#: random sequential insertion of equal spheres jams at solid fraction 0.38278 (Torquato, Uche and
+#: Stillinger, Phys. Rev. E 74, 061308, 2006); a bounded region holds fewer, its faces being a gap
+RSA_JAMMING_FRACTION = 0.38278
+#: candidates in a row that place no sphere before the insertion gives up (a region near jamming)
+PACKED_STALL_TRIES = 100 * 1024
+
+
+def packed_target(s: DemSpheres) -> int:
+    """Spheres a packed group asks for: ``count``, else ``volume_fraction`` of the region."""
+    volume = float(np.prod(np.array(s.max) - np.array(s.min)))
+    v1 = 4.0 / 3.0 * math.pi * s.radius**3
+    return s.count or int(s.volume_fraction * volume / v1)
+
+
+def check_packed_fraction(s: DemSpheres, path: str) -> None:
+    """Refuse, before any insertion, a packed group whose spheres could never fit by random insertion."""
+    volume = float(np.prod(np.array(s.max) - np.array(s.min)))
+    v1 = 4.0 / 3.0 * math.pi * s.radius**3
+    target = packed_target(s)
+    fraction = target * v1 / volume
+    if fraction > RSA_JAMMING_FRACTION:
+        key = f"{path}.count" if s.count else f"{path}.volume_fraction"
+        raise CaseError(key, f"{target} spheres of radius {s.radius:g} m fill {fraction:.3g} of the region's "
+                        f"{volume:.4g} m^3; random insertion jams at a solid fraction of "
+                        f"{RSA_JAMMING_FRACTION:.3f} (at most about {int(RSA_JAMMING_FRACTION * volume / v1)} "
+                        "spheres here, fewer in a small region); lower count/volume_fraction, enlarge the region "
+                        "or use arrangement = \"lattice\"")
 
 
 def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
@@ -75,7 +116,9 @@ def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
     Candidates are drawn in batches of 1024 and taken in order: each is kept unless it
     overlaps a sphere kept before it. The tests against the spheres of earlier batches and
     between the candidates of one batch use k-d trees, with the overlap decided as a one-by-one
-    insertion decides it (|x_i - x_j|^2 < d^2, with the nearest sphere kept so far).
+    insertion decides it (|x_i - x_j|^2 < d^2, with the nearest sphere kept so far). The
+    insertion gives up after 200 candidates per sphere asked, or PACKED_STALL_TRIES candidates in
+    a row that place none, saying how far it got.
     """
     from scipy.spatial import cKDTree
 
@@ -83,20 +126,20 @@ def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
     hi = np.array(s.max) - s.radius
     if np.any(hi < lo):
         raise CaseError(f"{path}.max", f"region too small for spheres of radius {s.radius} m")
-    volume = float(np.prod(np.array(s.max) - np.array(s.min)))
-    v1 = 4.0 / 3.0 * math.pi * s.radius**3
-    target = s.count or int(s.volume_fraction * volume / v1)
+    check_packed_fraction(s, path)
+    target = packed_target(s)
     rng = np.random.default_rng(s.seed)
     d = 2.0 * s.radius
     pts = np.zeros((target, 3))
     n = 0
     tries = 0
     max_tries = 200 * target + 1000
+    stalled = 0  # candidates since the last sphere placed
 
     def overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.sum((a - b) ** 2, axis=-1) < d * d
 
-    while n < target and tries < max_tries:
+    while n < target and tries < max_tries and stalled < PACKED_STALL_TRIES:
         batch = lo + rng.random((1024, 3)) * (hi - lo)
         free = np.ones(len(batch), dtype=bool)
         if n:  # the nearest sphere kept so far decides
@@ -111,6 +154,7 @@ def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
                 earlier.setdefault(j, []).append(i)
         kept = np.zeros(len(batch), dtype=bool)
         tries += len(batch)
+        n_before = n
         for i in cand:
             if any(kept[j] for j in earlier.get(int(i), ())):
                 continue
@@ -119,10 +163,18 @@ def packed_positions(s: DemSpheres, path: str) -> np.ndarray:
             n += 1
             if n == target:
                 break
+        stalled = 0 if n > n_before else stalled + len(batch)
     if n < target:
-        raise CaseError(f"{path}.count", f"only {n} of {target} spheres fit by random insertion; "
-                        "lower count/volume_fraction or enlarge the region")
+        raise CaseError(f"{path}.count", _gave_up(s, n, target, tries, stalled))
     return pts
+
+
+def _gave_up(s: DemSpheres, n: int, target: int, tries: int, stalled: int) -> str:
+    volume = float(np.prod(np.array(s.max) - np.array(s.min)))
+    fraction = n * 4.0 / 3.0 * math.pi * s.radius**3 / volume
+    why = f"the last {stalled} placed none" if stalled >= PACKED_STALL_TRIES else "its limit of 200 per sphere asked"
+    return (f"random insertion placed {n} of {target} spheres after {tries} tries ({why}): the region holds "
+            f"about {n} at a solid fraction of {fraction:.3g}; lower count/volume_fraction or enlarge the region")
 
 
 def rotation_matrix(axis, angle: float) -> np.ndarray:
@@ -133,8 +185,63 @@ def rotation_matrix(axis, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
 
 
-def build_particles(spec: Dem, engine: str, path: str = "dem") -> DemParticles:
-    """Explicit particles of ``spec`` for ``engine`` ('warp_dem' or 'liggghts')."""
+def dem_box(spec: Dem, domain=None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The DEM domain: ``dem.domain_min``/``domain_max``, each else the fluid's ``[domain]`` (None: no box)."""
+    lo = spec.domain_min or (domain.min if domain is not None else None)
+    hi = spec.domain_max or (domain.max if domain is not None else None)
+    if lo is None or hi is None:
+        return None
+    return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+
+
+def check_placement(spec: Dem, box, path: str = "dem") -> None:
+    """Refuse spheres whose centres lie outside the DEM box, before any is made: a lattice's exact
+    centres, a packed region's centre region [min + r, max - r], each stone's member centres.
+
+    LIGGGHTS would lose such spheres and Warp DEM run them outside its grid: both engines refuse them.
+    """
+    if box is None:
+        return
+    lo, hi = box
+    for i, s in enumerate(spec.spheres):
+        if s.arrangement == "lattice":
+            axes = lattice_axes(s)
+            total = int(np.prod([len(a) for a in axes]))
+            inside = int(np.prod([np.count_nonzero((a >= lo[k]) & (a <= hi[k])) for k, a in enumerate(axes)]))
+            ends = [(a.min(), a.max()) if len(a) else (lo[k], lo[k]) for k, a in enumerate(axes)]
+            what = f"{total - inside} of {total} sphere centres lie"
+        else:
+            ends = [(s.min[k] + s.radius, s.max[k] - s.radius) for k in range(3)]
+            what = "the region the packed spheres' centres are drawn from reaches"
+        _refuse_outside(f"{path}.spheres[{i}]", what, ends, lo, hi, sides=True)
+    templates = {t.name: t for t in spec.templates}
+    for i, b in enumerate(spec.bodies):
+        local = np.array([row[:3] for row in templates[b.template].spheres], dtype=float)
+        for j, origin in enumerate(b.positions):
+            rot = rotation_matrix(b.rotations[j][:3], b.rotations[j][3]) if b.rotations else np.eye(3)
+            x = local @ rot.T + np.asarray(origin)
+            ends = list(zip(x.min(axis=0), x.max(axis=0)))
+            _refuse_outside(f"{path}.bodies[{i}].positions[{j}]", "the stone's member centres reach", ends, lo, hi)
+
+
+def _refuse_outside(key: str, what: str, ends, lo, hi, sides: bool = False) -> None:
+    """CaseError for the first axis on which ``ends`` (lowest, highest centre) leave [lo, hi]; with
+    ``sides`` the key gets the region's corner on that side (``.min`` or ``.max``)."""
+    for k, c in enumerate("xyz"):
+        a, b = ends[k]
+        if a < lo[k] or b > hi[k]:
+            where = (".min" if a < lo[k] else ".max") if sides else ""
+            raise CaseError(key + where, f"{what} outside the DEM box: {c} from {a:.6g} to {b:.6g} m, the box "
+                            f"from {lo[k]:.6g} to {hi[k]:.6g} m (dem.domain_min/domain_max, else [domain])")
+
+
+def build_particles(spec: Dem, engine: str, path: str = "dem", domain=None) -> DemParticles:
+    """Explicit particles of ``spec`` for ``engine`` ('warp_dem' or 'liggghts').
+
+    Spheres outside the DEM box (:func:`dem_box` of ``spec`` and the fluid's ``domain``, where one
+    is known) are refused first, as is a packed group that cannot fit.
+    """
+    check_placement(spec, dem_box(spec, domain), path)
     mat_index = {m.name: i for i, m in enumerate(spec.materials)}
     templates = {t.name: t for t in spec.templates}
     group_names: list[str] = []

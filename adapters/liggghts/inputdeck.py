@@ -180,14 +180,7 @@ def build_deck(case, particles, work_dir: Path) -> Deck:
     spec = case.dem
     opts = spec.liggghts
     lo, hi, periodic = dem_box(case)
-    types, row_type, wall_type, clump_rows = _types(particles, spec)
-    if particles.n:
-        x, r = particles.position, particles.radius
-        outside = np.nonzero(np.any((x < lo) | (x > hi), axis=1))[0]
-        if len(outside):
-            i = int(outside[0])
-            raise CaseError("dem.domain_max", f"particle id {i + 1} at {x[i].tolist()} m lies outside the DEM box "
-                            f"[{lo.tolist()}, {hi.tolist()}] m ({len(outside)} particles do)")
+    types, row_type, wall_type, clump_rows = _types(particles, spec)  # (build_particles refused any outside lo, hi)
     loose = np.nonzero(~clump_rows)[0]
     if len(loose) and not np.array_equal(loose, np.arange(len(loose))):
         raise InputError("dem: the loose spheres must come before the stones (build_particles order)")
