@@ -23,7 +23,7 @@ import traceback
 import numpy as np
 
 from . import selftest, shm
-from .library import Liggghts, MemoryScreen, line_buffer_stdout
+from .library import Liggghts, MemoryScreen, line_buffer_stdout, on_c_exit
 from .loads import LoadApplier, RowMap
 
 PARENT_GONE = 4
@@ -33,11 +33,14 @@ class Watchdog:
     """Ends this process when the engine process (or, under mpirun, mpirun) has gone.
 
     Checked by a thread every 0.25 s: ctypes releases the GIL during library calls, so the
-    check also runs while LIGGGHTS is inside a long ``run``.
+    check also runs while LIGGGHTS is inside a long ``run``. Once LIGGGHTS serves commands,
+    rank 0's thread also copies LIGGGHTS's step counter into ``Header.live_step``: the step a
+    rank killed mid-run had reached, to within 0.25 s.
     """
 
     def __init__(self, pid: int, start: int):
         self.pid, self.start, self.ppid = pid, start, os.getppid()
+        self.step_to = None  # (LIGGGHTS step counter, header) once rank 0 serves commands
 
     def __call__(self) -> None:
         if os.getppid() != self.ppid or not shm.alive(self.pid, self.start):
@@ -47,6 +50,9 @@ class Watchdog:
         def watch():
             while True:
                 self()
+                if self.step_to is not None:
+                    counter, header = self.step_to
+                    header.live_step = counter.value
                 time.sleep(0.25)
 
         threading.Thread(target=watch, name="sphdem-watchdog", daemon=True).start()
@@ -64,6 +70,7 @@ class Rank:
         self.clumps = None
         self.applier = None
         self.need_setup = False
+        self.counter = None  # LIGGGHTS's step counter, once its input has run
         cap = deck["capacity"]
         self.row_of_id = np.full(cap + 1, -1, dtype=np.int64)
         self.row_of_id[1:] = np.arange(cap)
@@ -101,12 +108,25 @@ class Rank:
             self.rowmap = RowMap(self.row_of_id)
             self.applier.rowmap = self.rowmap
         self.slot.nlocal = n
+        self.arm_error_step()
         if self.rank == 0:
             h.natoms, h.max_id, h.ntimestep = natoms, len(self.row_of_id) - 1, lmp.global_int("ntimestep")
             h.dt = lmp.global_double("dt")
             self.screen = MemoryScreen(self.ctl.screen_addr, shm.SCREEN_BYTES)
             lmp.screen = self.screen.file  # from now on LIGGGHTS prints into shared memory, not the log
+            h.live_step = h.ntimestep
+            self.watchdog.step_to = (self.counter, h)
             h.phase = 3
+
+    def arm_error_step(self) -> None:
+        """Have the step at which LIGGGHTS ends this process with an error (``exit(1)`` from
+        Error::all, e.g. a variable dividing by zero in step 200 of a run) reach the parent."""
+        self.counter = self.lmp.step_counter()
+        self._on_exit = on_c_exit(lambda status: self.record_error_step())
+
+    def record_error_step(self) -> None:
+        if self.counter is not None:
+            self.h.error_step = self.counter.value
 
     def hook(self, item: str) -> None:
         name, _, arg = item[1:].partition(" ")
@@ -216,7 +236,7 @@ def _finalize_mpi() -> None:
         pass
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str]) -> None:
     control_name, deck_path = argv
     rank = int(os.environ.get("OMPI_COMM_WORLD_RANK", os.environ.get("PMI_RANK", "0")))
     line_buffer_stdout()  # LIGGGHTS's own messages reach the log even if it crashes
@@ -238,6 +258,7 @@ def main(argv: list[str]) -> int:
         ctl.write_message(text)
         sys.stdout.write(text + "\n")
         sys.stdout.flush()
+        r.record_error_step()
         slot.state = shm.FAILED
         shm.futex_wake(ctl.done_addr(rank))
         os._exit(3)
@@ -248,8 +269,9 @@ def main(argv: list[str]) -> int:
     slot.done_seq = ctl.header.cmd_seq
     shm.futex_wake(ctl.done_addr(rank))
     _finalize_mpi()
-    return 0
+    sys.stdout.flush()
+    os._exit(0)  # not exit(): the handler of arm_error_step must not run after Python has finalised
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    main(sys.argv[1:])

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.errors import CaseError, SimulationAborted
+from sphdem.errors import CaseError, SimulationAborted, raise_if_device_error
 
 from ..dem_build import build_particles
 from ..dem_engine import DemEngine
@@ -77,7 +77,7 @@ class LiggghtsDem(DemEngine):
             self.particles = None
             deck = script_deck(case)
         else:
-            self.particles = build_particles(self.spec, "liggghts")
+            self.particles = build_particles(self.spec, "liggghts", domain=case.domain)
             if self.ranks > 1 and any(s.representation == "clump" for s in self.particles.stones):
                 raise CaseError("dem.liggghts.ranks", "stones (multisphere clumps) run on one rank in this "
                                 "adapter; set ranks = 1")
@@ -116,9 +116,12 @@ class LiggghtsDem(DemEngine):
         name = f"sphdem_lg{os.getpid()}_{next(_counter)}_{secrets.token_hex(3)}"
         ctl_shm, self._ctl = shm.create_control(name, self.ranks)
         self._segments = [ctl_shm]
+        if not deck.script:
+            self._step0 = deck.step0  # a failure message counts DEM steps from it
         try:
             deck_path = deck.write(self.work_dir)
-            self._proc = RankProcess(self._ctl, deck_path, deck.items, self.ranks, self.log_path, deck.script)
+            self._proc = RankProcess(self._ctl, deck_path, deck.items, self.ranks, self.log_path, deck.script,
+                                     clock=self._clock)
             self._finalizer = weakref.finalize(self, _release, self._proc, list(self._segments))
             try:
                 self._proc.wait_state(shm.ATTACHED, opts.timeout)
@@ -135,11 +138,17 @@ class LiggghtsDem(DemEngine):
                 self._proc.wait_done(self._proc.post(shm.CMD_ATTACH), opts.timeout)
             finally:
                 self._unlink(data_shm)
+            self._proc.mark_log()
         except BaseException:
             self.close()
             raise
         # step counter at t = time0: the generated input knows it (moving walls use it), a script's not
         self._step0 = int(self._ctl.header.ntimestep) if deck.script else deck.step0
+
+    def _clock(self, ntimestep: int) -> tuple[int, float]:
+        """(DEM step of the run, simulated time, s) at LIGGGHTS's step counter ``ntimestep``."""
+        steps = ntimestep - getattr(self, "_step0", ntimestep)
+        return steps, self._time0 + steps * self.spec.dt
 
     @staticmethod
     def _unlink(segment) -> None:
@@ -152,7 +161,7 @@ class LiggghtsDem(DemEngine):
         if self._pending is not None:
             self.step_end()  # the shared arrays are the ranks' until the posted steps are done
         if self._proc is None:
-            raise LiggghtsError("the LIGGGHTS engine is closed (after an error, or close())")
+            raise LiggghtsError("LIGGGHTS", "the engine is closed (after an error, or close())")
 
     def _command(self, cmd: int, arg: int = 0) -> None:
         self._require_open()
@@ -198,9 +207,18 @@ class LiggghtsDem(DemEngine):
         if version != self._version:
             np.copyto(view, self._data[name], casting="same_kind")  # float64 -> float32 in one pass
             if host is not dev:
-                wp.copy(dev, host)
+                try:
+                    wp.copy(dev, host)
+                except RuntimeError as e:
+                    self._device_failure(e)
+                    raise
             entry[3] = self._version
         return dev
+
+    def _device_failure(self, e: BaseException) -> None:
+        """EngineFailure for Warp's error of a failing device met while passing data to or from it."""
+        raise_if_device_error(e, f"Warp on {self.device} (the arrays LIGGGHTS exchanges with it)", self.steps,
+                              self.time)
 
     _version = 0
 
@@ -238,7 +256,11 @@ class LiggghtsDem(DemEngine):
 
     def _host(self, a, what: str, buf: np.ndarray) -> None:
         """Copy a Warp/numpy (n, 3) array into ``buf`` (float64), checking its length."""
-        arr = a.numpy() if hasattr(a, "numpy") else np.asarray(a)
+        try:
+            arr = a.numpy() if hasattr(a, "numpy") else np.asarray(a)
+        except RuntimeError as e:  # a device array: the copy is where a kernel that failed on it surfaces
+            self._device_failure(e)
+            raise
         if arr.size != buf.size:
             raise ValueError(f"{what}: {arr.size // 3} rows for {self.n} particles")
         np.copyto(buf, arr.reshape(buf.shape), casting="same_kind")
@@ -359,8 +381,8 @@ class LiggghtsDem(DemEngine):
         np.asarray(state["restart"], dtype=np.uint8).tofile(path)
         step0, time0 = int(state["step0"]), float(state["time0"])
         deck = build_restart_deck(self.case, self.particles, self.work_dir, path, step0, time0)
-        self._launch(deck)
         self._step0, self._time0 = step0, time0
+        self._launch(deck)
         self.lost = np.asarray(state["lost"], dtype=bool).copy()
         self._alive = int(np.count_nonzero(~self.lost))
         # the new ranks start without load: they apply the saved one before their first step

@@ -139,6 +139,11 @@ class Liggghts:
         rows = self.lib.lammps_extract_fix(self.handle, fix_id.encode(), 1, 2, 0, 0)
         return self.view(ctypes.c_void_p.from_address(rows).value if n else 0, n, cols)
 
+    def step_counter(self) -> ctypes.c_int64:
+        """LIGGGHTS's step counter (``update->ntimestep``) itself, not a copy: reading its ``value``
+        gives the step now, also from another thread during a run (an aligned 64-bit word)."""
+        return ctypes.c_int64.from_address(self.lib.lammps_extract_global(self.handle, b"ntimestep"))
+
     # ---- internals ------------------------------------------------------------------------
     def member(self, name: str) -> int:
         return self._words[LMP_MEMBERS.index(name)]
@@ -213,6 +218,23 @@ class MemoryScreen:
 
     def text(self) -> str:
         return ctypes.string_at(self.address, self.size).split(b"\0", 1)[0].decode("utf-8", "replace")
+
+
+#: void fn(int status, void *arg), for glibc's on_exit
+EXIT_HANDLER = ctypes.CFUNCTYPE(None, ctypes.c_int, P)
+
+
+def on_c_exit(fn):
+    """Call ``fn(status)`` when the process ends by C ``exit()``, the way LIGGGHTS's ``Error::all``
+    ends it (after MPI_Finalize). Returns the callback object, which must stay alive; from then on
+    the process must end in other ways only by ``os._exit`` (a call into Python after the
+    interpreter has finalised would crash)."""
+    cb = EXIT_HANDLER(lambda status, arg: fn(status))
+    libc = ctypes.CDLL(None)
+    libc.on_exit.argtypes = [EXIT_HANDLER, P]
+    if libc.on_exit(cb, None) != 0:
+        raise OSError("on_exit failed")
+    return cb
 
 
 def line_buffer_stdout() -> None:

@@ -4,7 +4,8 @@ The ranks run ``python -m sphdem.adapters.liggghts.child`` (under ``mpirun`` for
 than one rank) in their own session, with stdout and stderr in ``work_dir/liggghts.log``.
 Every wait polls the processes every 20 ms, so a rank that dies (a LIGGGHTS error exits
 the process, a crash kills it) is noticed within a fraction of a second; the exception
-then carries LIGGGHTS's own error line, where in the input it happened, and the log path.
+then carries LIGGGHTS's own error line, where in the input it happened (or at which DEM
+step and simulated time, and in which command, while running), and the log path.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import threading
 import time
 from pathlib import Path
 
-from sphdem.errors import InputError
+from sphdem.errors import EngineFailure, InputError
 
 from . import shm
 
@@ -35,8 +36,15 @@ def _running(pid: int) -> bool:
     return stat[stat.rfind(b")") + 2:][:1] not in (b"Z", b"X")
 
 
-class LiggghtsError(RuntimeError):
-    """LIGGGHTS stopped (an error while running, a crash, a failed self-test)."""
+class LiggghtsError(EngineFailure):
+    """LIGGGHTS stopped (an error while running, a crash, a failed self-test): exit code 4."""
+
+
+#: what a rank does for each command, as a failure message says it
+DOING = {shm.CMD_STAMP: "while listing its atoms (a lost-particle check)",
+         shm.CMD_SAVE: "while writing a restart file for a checkpoint:",
+         shm.CMD_QUIT: "while quitting", shm.CMD_ATTACH: "while mapping the data segment at start-up",
+         shm.CMD_OMEGA: "while writing the angular velocities"}
 
 
 def rank_command(control: str, deck: Path, ranks: int) -> list[str]:
@@ -53,9 +61,13 @@ class RankProcess:
     """The running ranks of one engine and the control segment they share with it."""
 
     def __init__(self, control: shm.Control, deck_path: Path, deck_items: list[str], ranks: int,
-                 log_path: Path, script: str = ""):
+                 log_path: Path, script: str = "", clock=None):
         self.ctl = control
         self.ranks = ranks
+        #: LIGGGHTS step counter -> (DEM step of the run, simulated time), for failure messages
+        self.clock = clock or (lambda ntimestep: (ntimestep, None))
+        #: the last command: (command, argument, LIGGGHTS step when posted, sequence number, message)
+        self.posted = None
         self.log_path = log_path
         self.items = deck_items
         self.script = script
@@ -80,9 +92,9 @@ class RankProcess:
             slot = self.ctl.slots[r]
             if slot.state == shm.FAILED:
                 self._reap(2.0)
-                raise self.failure("reported a failure")
+                raise self.failure(f"rank {r} reported a failure")
             if self.ranks > 1 and slot.pid and not _running(int(slot.pid)):
-                error = self.failure(f"rank {r} (pid {int(slot.pid)}) died")
+                error = self.failure(f"rank {r} of {self.ranks} (pid {int(slot.pid)}) died")
                 self.kill()  # mpirun alone would take about a second to notice
                 raise error
 
@@ -114,6 +126,8 @@ class RankProcess:
     def post(self, cmd: int, arg: int = 0) -> int:
         h = self.ctl.header
         h.cmd, h.cmd_arg = cmd, arg
+        self.posted = (cmd, arg, int(h.ntimestep), (h.cmd_seq + 1) & 0xFFFFFFFF,
+                       self.ctl.message() if cmd == shm.CMD_SAVE else "")
         h.cmd_seq = (h.cmd_seq + 1) & 0xFFFFFFFF
         shm.futex_wake(self.ctl.cmd_seq_addr)
         return h.cmd_seq
@@ -170,6 +184,12 @@ class RankProcess:
             self._log.close()
 
     # ---- explaining ------------------------------------------------------------------------
+    log_mark = 0  #: length of the log when the ranks began serving commands
+
+    def mark_log(self) -> None:
+        """Note where the log stands once the ranks serve commands (the start-up's lines end there)."""
+        self.log_mark = len(self.log_text())
+
     def log_text(self) -> str:
         try:
             self._log.flush()
@@ -184,30 +204,57 @@ class RankProcess:
         """The exception for ranks that ``how`` (exited, were killed, ...), with LIGGGHTS's words."""
         time.sleep(0.05)  # let the last lines of a dying process reach the log
         h = self.ctl.header
-        phase, line, in_script = int(h.phase), int(h.input_line), bool(h.input_file)
+        phase = int(h.phase)
         log = self.log_text()
         screen = self.ctl.screen_text() if phase >= 3 else ""
-        message = self.ctl.message()
+        # the buffer holds a rank's own error text only where a rank reported a failure (the
+        # parent also passes the path of a restart file through it)
+        failed = any(self.ctl.slots[r].state == shm.FAILED for r in range(self.ranks))
+        message = self.ctl.message().strip() if failed else ""
         errors = ERROR_RE.findall(screen + "\n" + log)
         error = errors[0][0].strip() if errors else ""
-        where = {1: "in its start-up self-test", 2: "while reading its input",
-                 3: f"while running (in the command after step {int(h.ntimestep)})"}.get(phase, "at start")
+        said = ([f"LIGGGHTS said: {error}"] if error else []) + ([message] if message else [])
+        if not said:  # while serving, LIGGGHTS prints into the screen buffer: the log's new lines are others'
+            tail = [t for t in log[self.log_mark if phase >= 3 else 0:].strip().splitlines() if t.strip()][-6:]
+            said.append("last lines of the log:\n    " + "\n    ".join(tail) if tail else
+                        "LIGGGHTS printed no error (the process was killed from outside, or crashed)")
+        if not how.startswith("rank"):  # the process LIGGGHTS runs in (or mpirun, which runs the ranks)
+            how = f"{'its process' if self.ranks == 1 else 'mpirun'} (pid {self.proc.pid}) {how}"
+        if phase >= 3:
+            return self._running_failure(how, said)
+        where = {1: "in its start-up self-test", 2: "while reading its input"}.get(phase, "at start")
         if phase == 2:
-            where += self._input_position(line, in_script, log, error)
-        parts = [f"LIGGGHTS {how} {where}"]
-        if error:
-            parts.append(f"LIGGGHTS said: {error}")
-        if message:
-            parts.append(message.strip())
-        if not error and not message:
-            tail = [t for t in log.strip().splitlines() if t.strip()][-6:]
-            if tail:
-                parts.append("last lines of the log:\n    " + "\n    ".join(tail))
-        parts.append(f"log: {self.log_path}")
-        text = "\n  ".join(parts)
-        if phase == 2 and error and not message:
-            return InputError(text)  # a bad command or a missing file in the input: the user can fix it
-        return LiggghtsError(text)
+            where += self._input_position(int(h.input_line), bool(h.input_file), log, error)
+        if phase == 2 and error and not message:  # a bad command or a missing file in the input: the user can fix it
+            return InputError("\n  ".join([f"LIGGGHTS stopped {where}"] + said + [f"log: {self.log_path}"]))
+        return LiggghtsError("LIGGGHTS", "\n  ".join([f"{how} {where}"] + said), log=str(self.log_path))
+
+    def _running_failure(self, how: str, said: list[str]) -> LiggghtsError:
+        """While serving commands: at which step (exact for a LIGGGHTS error, else the last step the
+        rank was seen at) and in which command."""
+        h = self.ctl.header
+        done = int(h.ntimestep)  # after the last finished command
+        exact = int(h.error_step) >= 0
+        at = int(h.error_step) if exact else max(done, int(h.live_step))
+        step, t = self.clock(at)
+        doing = self._doing()
+        if not exact and at > done:
+            doing += f"; step {step} is the last it was seen at (every 0.25 s)"
+        elif not exact:
+            doing += f"; it had completed step {self.clock(done)[0]}"
+        return LiggghtsError("LIGGGHTS", "\n  ".join([f"{how} {doing}"] + said), step, t, log=str(self.log_path))
+
+    def _doing(self) -> str:
+        """What the ranks were doing: the command in flight, or waiting for one."""
+        if self.posted is None:
+            return "while waiting for its first command"
+        cmd, arg, start, seq, path = self.posted
+        if all(self.ctl.slots[r].done_seq == seq for r in range(self.ranks)):
+            return "while waiting for a command"
+        if cmd == shm.CMD_STEP:
+            first, last = self.clock(start + 1)[0], self.clock(start + arg)[0]
+            return f"while running DEM steps {first} to {last}"
+        return " ".join([DOING.get(cmd, f"in command {cmd}")] + ([path] if path else []))
 
     def _input_position(self, line: int, in_script: bool, log: str, error: str) -> str:
         if not in_script:

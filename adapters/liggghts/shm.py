@@ -38,7 +38,7 @@ import time
 import numpy as np
 
 MAGIC = 0x4C47_4D45_4448_5053  # "SPHDEMGL" little-endian
-VERSION = 1
+VERSION = 2
 MAX_RANKS = 256
 SCREEN_BYTES = 1 << 20  # one command's screen output, with room for warnings printed every step
 MESSAGE_BYTES = 1 << 14
@@ -96,7 +96,9 @@ class Header(ctypes.Structure):
         ("max_id", ctypes.c_int64),  # largest atom id after start-up (rank 0)
         ("message_len", ctypes.c_int64),
         ("data_name", ctypes.c_char * 64),  # name of the data segment, set by the parent
-        ("pad", ctypes.c_int64 * 8),
+        ("live_step", ctypes.c_int64),  # LIGGGHTS step counter as rank 0's watchdog last read it, also mid-run
+        ("error_step", ctypes.c_int64),  # step counter of a rank that ends with an error (-1: none)
+        ("pad", ctypes.c_int64 * 6),
     ]
 
 
@@ -195,6 +197,7 @@ def create_control(name: str, nranks: int):
     h.magic, h.version, h.nranks, h.total_bytes = MAGIC, VERSION, nranks, total
     h.parent_pid, h.parent_start = os.getpid(), process_start(os.getpid())
     h.cmd_seq = 1  # command 1 is the start-up itself: a rank reports done_seq = 1 when set up
+    h.error_step = -1
     del h
     ctl = Control(shm.buf, shm)
     ctl.name = name

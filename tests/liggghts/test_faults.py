@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -15,7 +16,7 @@ import warp as wp
 from lgcases import dem_case, one_sphere, shm_segments, sphere_mass
 from sphdem.adapters.liggghts.engine import LiggghtsDem
 from sphdem.adapters.liggghts.process import LiggghtsError
-from sphdem.errors import CaseError, InputError, SimulationAborted
+from sphdem.errors import CaseError, EngineFailure, InputError, SimulationAborted
 
 pytestmark = pytest.mark.liggghts
 
@@ -95,6 +96,57 @@ def test_error_while_running_reaches_the_parent(tmp_path, no_leak):
             e.step(1)
 
 
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_error_at_a_later_step_names_that_step_its_time_the_error_and_the_log(tmp_path, no_leak, ranks):
+    script = SCRIPT + "variable g equal 9.81/(step-205)\nfix grav all gravity v_g vector 0 0 -1\n"
+    case = dem_case(tmp_path, "", dt=1e-4, extra=f'[dem.liggghts]\nscript = "user.in"\nranks = {ranks}\n')
+    (tmp_path / "user.in").write_text(script)
+    with LiggghtsDem(case, "cpu", tmp_path / "work") as e:
+        e.step(100)
+        t0 = time.monotonic()
+        with pytest.raises(EngineFailure) as err:
+            e.step(500)  # steps 101 to 600; LIGGGHTS divides by zero in step 205
+        assert time.monotonic() - t0 < 2.0
+    f = err.value
+    assert f.exit_code == 4 and f.engine == "LIGGGHTS"
+    assert f.step == 205 and f.time == pytest.approx(205 * 1e-4, rel=1e-12)
+    # one rank: its process exits; two: the first rank found gone (or mpirun, if it went first)
+    assert re.match(r"(its process|mpirun) \(pid \d+\) exited with status 1|rank [01] of 2 \(pid \d+\) died",
+                    f.detail), f.detail
+    assert " while running DEM steps 101 to 600\n" in f.detail
+    assert "LIGGGHTS said: ERROR: Divide by 0 in variable formula" in f.detail
+    assert f.log == str(tmp_path / "work" / "liggghts.log") and os.path.isfile(f.log)
+    first = str(f).splitlines()[0]
+    assert first.startswith("LIGGGHTS failed at step 205, t = 0.0205 s: "), first
+    assert f"its log: {f.log}" in str(f)
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_kill_mid_run_names_what_died_when_and_not_the_restart_file(tmp_path, no_leak, ranks):
+    body = one_sphere([0.3, 0.5, 0.5]) + one_sphere([0.7, 0.5, 0.5])
+    case = dem_case(tmp_path, body, dt=1e-4, extra=f"[dem.liggghts]\nranks = {ranks}\n")
+    with LiggghtsDem(case, "cpu", tmp_path / "work") as e:
+        e.step(100)
+        e.save_state()  # a checkpoint passes its restart file's path through the message buffer
+        e.step_begin(10**8)  # steps 101 on, one long LIGGGHTS run
+        time.sleep(0.8)
+        pid, launcher = e._ctl.slots[ranks - 1].pid, e._proc.proc.pid
+        os.kill(pid, signal.SIGKILL)
+        t0 = time.monotonic()
+        with pytest.raises(EngineFailure) as err:
+            e.step_end()
+        assert time.monotonic() - t0 < 1.0
+    f = err.value
+    who = f"its process (pid {launcher}) was killed by signal SIGKILL" if ranks == 1 else \
+        f"rank 1 of 2 (pid {pid}) died"  # found within 20 ms; mpirun takes about a second
+    assert f.detail.startswith(who), f.detail
+    assert f"while running DEM steps 101 to {10**8 + 100}" in f.detail
+    assert f.step > 100 and f"step {f.step} is the last it was seen at" in f.detail  # 0.8 s in: far past 100
+    assert f.time == pytest.approx(f.step * 1e-4, rel=1e-12)
+    assert "restart" not in str(f)
+    assert f.log == str(tmp_path / "work" / "liggghts.log")
+
+
 @pytest.mark.parametrize("ranks,sig", [(1, signal.SIGKILL), (1, signal.SIGSEGV), (2, signal.SIGKILL)])
 def test_killed_rank_is_reported_within_a_second(tmp_path, no_leak, ranks, sig):
     body = one_sphere([0.3, 0.5, 0.5]) + one_sphere([0.7, 0.5, 0.5])
@@ -169,3 +221,15 @@ def test_script_time_step_must_match_the_case(tmp_path, no_leak):
     case = script_case(tmp_path, SCRIPT.replace("timestep 1e-4", "timestep 2e-4"))
     with pytest.raises(CaseError, match=r"dem\.dt: 0\.0001 s, but the LIGGGHTS input runs with timestep 0\.0002 s"):
         LiggghtsDem(case, "cpu", tmp_path / "work")
+
+
+def test_device_error_in_the_loads_passed_in_names_warp(tmp_path, no_leak):
+    class FailedOnTheCard:  # a device array whose copy to the host meets a kernel that failed on it
+        def numpy(self):
+            raise RuntimeError("Warp copy error: an illegal memory access was encountered")
+
+    with LiggghtsDem(dem_case(tmp_path, one_sphere([0.5, 0.5, 0.5])), "cpu", tmp_path / "work") as e:
+        e.step(3)
+        with pytest.raises(EngineFailure, match=r"^Warp on cpu \(the arrays LIGGGHTS exchanges with it\) failed at "
+                                                r"step 3, t = 1\.5e-05 s: a kernel failed on the device.*copy error"):
+            e.set_external(FailedOnTheCard())
