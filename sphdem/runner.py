@@ -17,6 +17,7 @@ from .case import Case, load
 from .errors import InputError, SimulationAborted
 from .output import FrameWriter, SeriesWriter, load_checkpoint, save_checkpoint
 from .progress import Progress
+from .resources import check_resources
 from .schema import dumps
 
 
@@ -101,6 +102,7 @@ def write_case(case: Case, path: Path) -> None:
 def run_case(case: Case, device: str, out_dir: Path, resume: bool = False, force: bool = False,
              quiet: bool = False) -> dict:
     """Run ``case`` into ``out_dir``; returns the run summary (also written to run.json)."""
+    check_resources(case, device)  # before anything is allocated or written
     out_dir = Path(out_dir)
     ckpt = None
     if resume:
