@@ -12,6 +12,7 @@ instead of minutes of allocation and an out-of-memory traceback.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from .errors import CaseError
 
@@ -65,20 +66,26 @@ def check_resources(case, device: str) -> None:
                          for i, p in enumerate(parts)], *host_free())
 
 
+@dataclass(frozen=True)
 class Estimate:
-    """Particles of one side of a case: how many, the key and setting that make them, and the bytes
-    they need on the host in a CPU run (``cpu``, Warp arrays included) and in Warp arrays (``device``)."""
+    """Particles of one side of a case: the key and setting that make them, what they are, how many,
+    and the bytes they need on the host in a CPU run (``cpu``, Warp arrays included) and in Warp
+    arrays (``device``)."""
 
-    def __init__(self, key: str, setting: str, what: str, count: int, cpu: float, device: float):
-        self.key, self.setting, self.what, self.count = key, setting, what, count
-        self.cpu, self.device = cpu, device
+    key: str
+    setting: str
+    what: str
+    count: int
+    cpu: float
+    device: float
 
 
 def _check(case, parts: list[Estimate], need: list[float], free: float, label: str) -> None:
     if sum(need) <= MEMORY_SHARE * free:
         return
-    worst = parts[max(range(len(parts)), key=lambda i: need[i])]
-    others = [f"{_count(p.count)} {p.what}" for p in parts if p is not worst]
+    k = max(range(len(parts)), key=lambda i: need[i])
+    worst = parts[k]
+    others = [f"{_count(p.count)} {p.what}" for i, p in enumerate(parts) if i != k]
     also = f" (with {', '.join(others)})" if others else ""
     raise CaseError(worst.key, f"{worst.setting} makes about {_count(worst.count)} {worst.what}{also}, which "
                     f"need about {_gb(sum(need))} of {label}; {_gb(free)} is free and a run may plan on at most "
