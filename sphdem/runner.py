@@ -21,6 +21,7 @@ from .output import FrameWriter, SeriesWriter, load_checkpoint, save_checkpoint
 from .output.checkpoint import NAME as CHECKPOINT, case_record, check_same_case
 from .output.folder import check_writable, checkpoint_time, clear_for_new_run, frame_files, kept
 from .progress import Progress
+from .resources import check_resources
 from .schema import dumps
 
 #: wall time between the progress ticks of a run advanced in pieces, s
@@ -108,6 +109,7 @@ def write_case(case: Case, path: Path) -> None:
 def run_case(case: Case, device: str, out_dir: Path, resume: bool = False, force: bool = False,
              quiet: bool = False) -> dict:
     """Run ``case`` into ``out_dir``; returns the run summary (also written to run.json)."""
+    check_resources(case, device)  # before anything is allocated or written
     out_dir = Path(out_dir)
     ckpt = _prepare_output(case, out_dir, resume, force, (lambda *a: None) if quiet else print)
 
