@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Protocol
 
 from .case import Case, load
-from .errors import EngineFailure, InputError, SimulationAborted
+from .errors import EngineFailure, InputError, SimulationAborted, raise_if_device_error
 from .output import FrameWriter, SeriesWriter, load_checkpoint, save_checkpoint
 from .output.checkpoint import NAME as CHECKPOINT, case_record, check_same_case
 from .output.folder import check_writable, checkpoint_time, clear_for_new_run, frame_files, kept
@@ -114,7 +114,7 @@ def run_case(case: Case, device: str, out_dir: Path, resume: bool = False, force
     ckpt = _prepare_output(case, out_dir, resume, force, (lambda *a: None) if quiet else print)
 
     try:
-        sim = make_simulation(case, device, out_dir)
+        sim = _built_simulation(case, device, out_dir)
         try:
             return _loop(case, sim, device, out_dir, ckpt, quiet)
         finally:
@@ -123,6 +123,15 @@ def run_case(case: Case, device: str, out_dir: Path, resume: bool = False, force
         raise e.with_kept(_kept_note(case, out_dir)) from None
     except KeyboardInterrupt:
         raise KeyboardInterrupt(_kept_note(case, out_dir)) from None
+
+
+def _built_simulation(case: Case, device: str, out_dir: Path):
+    """The case's simulation; a device that cannot hold it (out of memory) is an engine failure."""
+    try:
+        return make_simulation(case, device, out_dir)
+    except RuntimeError as e:
+        raise_if_device_error(e, f"building the simulation on {device}")
+        raise
 
 
 def _prepare_output(case: Case, out_dir: Path, resume: bool, force: bool, log):
