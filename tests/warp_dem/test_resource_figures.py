@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import glob
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -90,16 +92,26 @@ def test_sph_bytes_per_particle():
     assert per == pytest.approx(resources.SPH_DEVICE_BYTES, rel=0.1), per
 
 
+MEASURE_BED = """
+import re, sys
+import warp as wp
+from sphdem.adapters.warp_dem.engine import WarpDem
+from sphdem.case import loads
+report = []
+with wp.ScopedMemoryTracker("figure", print=False, report_func=report.append) as tracker:
+    e = WarpDem(loads(sys.stdin.read(), "bed.toml"), "cpu")
+    e.step(40)
+    tracker.report()
+print(e.n, re.search(r"Peak usage:\\s*\\n\\s*cpu\\s+([\\d.]+ [KMG]?B)", report[-1]).group(1))
+"""
+
+
 def test_warp_dem_bytes_per_sphere():
-    case = loads(BED, "bed.toml")
-    held = []
-
-    def make():
-        e = WarpDem(case, "cpu")
-        e.step(40)
-        held.append(e)
-
-    per = peak_warp_bytes(make) / held[0].n
+    # in a process of its own: the tracker's peak there is the engine's alone, whatever a test
+    # before it in this process left allocated
+    run = subprocess.run([sys.executable, "-c", MEASURE_BED], input=BED, capture_output=True, text=True, check=True)
+    n, value, unit = run.stdout.split()[-3:]
+    per = float(value) * UNITS[unit] / int(n)
     assert per == pytest.approx(resources.WARP_DEM_DEVICE_BYTES, rel=0.1), per
 
 

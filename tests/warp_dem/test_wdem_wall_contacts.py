@@ -7,14 +7,14 @@ import math
 
 import numpy as np
 import warp as wp
-from wdem_helpers import case, plane, sphere
+from wdem_helpers import case, plane, sphere, write_stl
 
 from sphdem.adapters.warp_dem.arrays import wall_arrays, wall_slots, wall_structs
 from sphdem.adapters.warp_dem.geometry import EDGE, FACE, VERTEX
 from sphdem.adapters.warp_dem.wall_contacts import (WallContacts, WallMeshes, WallMotion, WallPlanes, WallSlots,
                                                     carried_shear, covered_contacts, find_mesh_contacts,
                                                     find_plane_contacts)
-from sphdem.adapters.warp_dem.walls import build_walls, write_stl
+from sphdem.adapters.warp_dem.walls import build_walls
 
 wp.set_module_options({"enable_backward": False})
 

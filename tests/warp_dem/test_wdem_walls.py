@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import math
 
-import meshio
 import numpy as np
 import pytest
-from wdem_helpers import case, plane, sphere
+from wdem_helpers import case, plane, sphere, write_stl
 
 from sphdem.adapters.meshes import read_triangles
 from sphdem.adapters.warp_dem.engine import WarpDem
@@ -27,13 +26,6 @@ def grid_square(half: float, n: int, z: float = 0.0) -> np.ndarray:
             c, d = (xs[i + 1], xs[j + 1], z), (xs[i], xs[j + 1], z)
             tris += [[a, b, c], [a, c, d]]
     return np.array(tris)
-
-
-def write_stl(path, tris) -> None:
-    """The triangles (n, 3, 3) as a binary STL file (float32 coordinates; the normals, unread, are zero)."""
-    tris = np.asarray(tris, dtype=float)
-    meshio.write_points_cells(path, tris.reshape(-1, 3), [("triangle", np.arange(3 * len(tris)).reshape(-1, 3))],
-                              cell_data={"facet_normals": [np.zeros((len(tris), 3))]}, binary=True)
 
 
 def stl_wall(path) -> str:

@@ -1,6 +1,9 @@
 """Small case builders shared by the Warp DEM tests."""
 from __future__ import annotations
 
+import meshio
+import numpy as np
+
 from sphdem.case import loads
 
 HEADER = """
@@ -50,3 +53,10 @@ material = "rock"
 point = {list(point)}
 normal = {list(normal)}
 {vh}"""
+
+
+def write_stl(path, tris) -> None:
+    """The triangles (n, 3, 3) as a binary STL file (float32 coordinates; the normals, unread, are zero)."""
+    tris = np.asarray(tris, dtype=float)
+    meshio.write_points_cells(path, tris.reshape(-1, 3), [("triangle", np.arange(3 * len(tris)).reshape(-1, 3))],
+                              cell_data={"facet_normals": [np.zeros((len(tris), 3))]}, binary=True)
