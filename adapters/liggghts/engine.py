@@ -50,6 +50,17 @@ def _release(proc, segments):
         _close_segment(s)
 
 
+def keep_earlier_log(path: Path) -> Path:
+    """``path`` free for this start's log: a log an earlier start left there (the run a --resume
+    continues, the failure it ended with) is kept as liggghts.1.log, liggghts.2.log, ... in order."""
+    if path.exists():
+        k = 1
+        while path.with_name(f"{path.stem}.{k}{path.suffix}").exists():
+            k += 1
+        path.rename(path.with_name(f"{path.stem}.{k}{path.suffix}"))
+    return path
+
+
 class LiggghtsDem(DemEngine):
     """LIGGGHTS in child process(es); every array in id order (row i = id ``ids[i]``)."""
 
@@ -65,7 +76,7 @@ class LiggghtsDem(DemEngine):
         self.device = device
         self.work_dir = Path(work_dir)
         self.work_dir.mkdir(parents=True, exist_ok=True)
-        self.log_path = self.work_dir / "liggghts.log"
+        self.log_path = keep_earlier_log(self.work_dir / "liggghts.log")
         self._proc = None
         self._ctl = self._data = None
         self._segments: list = []

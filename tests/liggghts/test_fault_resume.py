@@ -17,16 +17,16 @@ import pytest
 from lgcases import shm_segments
 from sphdem.output.frames import read_frame
 
-pytestmark = [pytest.mark.liggghts, pytest.mark.slow(seconds=10)]
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow(seconds=12)]
 
-#: 512 spheres falling onto a floor for 0.5 s of 10,000 steps: long enough on one core to be caught
-#: between its checkpoints (every 0.125 s)
+#: 4,096 spheres falling onto a floor for 0.5 s of 20,000 steps (about 3 s on one core): long
+#: enough to be caught between its checkpoints (every 0.125 s)
 CASE = """
 [case]
 name = "fall"
 [dem]
 engine = "liggghts"
-dt = 5e-5
+dt = 2.5e-5
 end_time = 0.5
 gravity = [0.0, 0.0, -9.81]
 domain_min = [0.0, 0.0, 0.0]
@@ -40,9 +40,9 @@ friction = 0.58
 [[dem.spheres]]
 group = "s"
 material = "rock"
-radius = 0.03
+radius = 0.02
 arrangement = "lattice"
-spacing = 0.1
+spacing = 0.05
 min = [0.1, 0.1, 0.3]
 max = [0.9, 0.9, 1.1]
 [[dem.walls]]
@@ -114,7 +114,6 @@ def test_the_child_killed_mid_run_ends_with_exit_4_and_resumes_to_the_same_run(t
     out = tmp_path / "out"
     p = sphdem(tmp_path / "case.toml", "--out", out)
     wait_for(out / "checkpoint.npz", p)
-    time.sleep(0.2)
     (child,) = children(p.pid, "sphdem.adapters.liggghts.child")
     os.kill(child, signal.SIGKILL)
     rc, err = finished(p)
@@ -126,6 +125,9 @@ def test_the_child_killed_mid_run_ends_with_exit_4_and_resumes_to_the_same_run(t
     assert any("checkpoint.npz at t = " in ln and "--resume" in ln for ln in lines), lines
     assert not shm_segments(p.pid)
     resumed_equals(tmp_path / "case.toml", out, uninterrupted)
+    # the resume started LIGGGHTS afresh: the failed run's log is kept beside the new one
+    assert "ERROR" not in (out / "dem" / "liggghts.log").read_text()
+    assert (out / "dem" / "liggghts.1.log").stat().st_size > 0
 
 
 def test_the_parent_killed_mid_run_takes_its_child_and_resumes_to_the_same_run(tmp_path, uninterrupted):
@@ -133,7 +135,6 @@ def test_the_parent_killed_mid_run_takes_its_child_and_resumes_to_the_same_run(t
     out = tmp_path / "out"
     p = sphdem(tmp_path / "case.toml", "--out", out)
     wait_for(out / "checkpoint.npz", p)
-    time.sleep(0.2)
     kids = children(p.pid)
     p.kill()
     p.communicate()
