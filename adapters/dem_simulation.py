@@ -42,10 +42,9 @@ class DemSimulation:
         self.case = case
         self.engine = make_engine(spec.engine, case, device, Path(out_dir) / "dem")
         self.dt = dt
-        lo = spec.domain_min or (case.domain.min if case.domain is not None else None)
-        hi = spec.domain_max or (case.domain.max if case.domain is not None else None)
-        self.box = (np.asarray(lo, float), np.asarray(hi, float)) if lo is not None and hi is not None else None
-        from .dem_build import build_particles
+        from .dem_build import build_particles, dem_box
+
+        self.box = dem_box(spec, case.domain)
 
         parts = getattr(self.engine, "particles", None)
         if parts is None and not spec.liggghts.script:

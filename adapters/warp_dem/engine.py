@@ -16,7 +16,7 @@ import warp as wp
 
 from sphdem.errors import CaseError, SimulationAborted
 
-from ..dem_build import build_particles
+from ..dem_build import build_particles, dem_box
 from ..dem_engine import DemEngine
 from . import kernels_forces as kf
 from . import kernels_integrate as ki
@@ -347,11 +347,9 @@ class WarpDem(DemEngine):
             dst.assign(a)
 
     def _grid_box(self, case) -> tuple[np.ndarray, np.ndarray]:
-        spec = self.spec
-        lo = spec.domain_min or (case.domain.min if case.domain is not None else None)
-        hi = spec.domain_max or (case.domain.max if case.domain is not None else None)
-        if lo is not None and hi is not None:
-            return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        box = dem_box(self.spec, case.domain)
+        if box is not None:
+            return box
         pts = [self.particles.position] if self._n else []
         pts += [m.vertices for m in self.walls.meshes]
         allp = np.concatenate(pts) if pts else np.zeros((1, 3))
