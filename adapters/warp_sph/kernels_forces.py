@@ -232,10 +232,9 @@ def _viscous_terms(o: PassOptions):
     return add_viscous, diffusion
 
 
-def _pair_terms(o: PassOptions):
-    """Everything pair (a, b) adds to a's sums: continuity, then (where b pushes a) pressure,
-    viscosity and, between fluid particles, density diffusion."""
-    add_pressure, _ = _pressure_terms(o)
+def _pair_terms(o: PassOptions, add_pressure):
+    """Everything pair (a, b) adds to a's sums: continuity, then (where b pushes a) pressure
+    (``add_pressure``), viscosity and, between fluid particles, density diffusion."""
     add_viscous, diffusion = _viscous_terms(o)
     volume, diffused = o.volume_form, o.diffusion != "none"
 
@@ -296,8 +295,8 @@ def raise_maxima(stats: wp.array(dtype=float), acc: wp.vec3, mu_max: float):
 
 def _build(o: PassOptions):
     own, other = _particle_terms(o)
-    add_pair = _pair_terms(o)
-    _, pressure_of_sums = _pressure_terms(o)
+    add_pressure, pressure_of_sums = _pressure_terms(o)
+    add_pair = _pair_terms(o, add_pressure)
     pieces = 2 if o.periodic else 1
     rows = (2 * o.reach + 1) ** 2 * pieces
 
