@@ -19,7 +19,9 @@ the parts run in the order given:
 - ``coupled``: ``sphdem bench coupled`` with an exchange every SPH step (N = 1), volume form, graph;
 - ``overflow``: ``sphdem bench overflow`` on the full case (both models, N = 1, graph); the case
   files come from ``--full-case`` or are built here (``overflow.geometry --config full``) and
-  copied to ``--out`` so that a later call can carry them.
+  copied to ``--out`` so that a later call can carry them;
+- ``profile``: ``tools/profile_kernels.py`` (GPU time per kernel) on the sph, coupled and, where
+  the full case is at hand, overflow steps; the logs go to ``--out``, the totals to the table.
 
 The table and ``gpu-check.json`` go to ``--out``; the JSON is the record docs/bench/gpu-latest.json
 keeps (card, date, commit and each figure, the baseline's beside it).
@@ -40,7 +42,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PARTS = ["tests", "compare", "sph", "dem", "coupled", "overflow"]
+PARTS = ["tests", "compare", "sph", "dem", "coupled", "overflow", "profile"]
 TIMED = ("sph", "dem", "coupled", "overflow")  #: the parts a baseline is run for
 #: the root folders mapped under the one ``sphdem`` namespace (setup.py's package-dir mapping)
 MAPPED = {"couplers": "couplers", "adapters": "adapters", "validation": "validation"}
@@ -140,6 +142,24 @@ def parse_overflow(text: str, model: str) -> dict:
             f"overflow_{model}_coupler_ms": float(r[0][8]) if r else None}
 
 
+def parse_profile(text: str, what: str) -> dict:
+    m = re.search(rf"wall ({NUMBER}) ms/step, GPU activity ({NUMBER}) ms/step", text)
+    return {f"profile_{what}_wall_ms": float(m.group(1)) if m else None,
+            f"profile_{what}_gpu_ms": float(m.group(2)) if m else None}
+
+
+def profile(c: "Checkout", case_dir: Path | None, left) -> dict:
+    got = {}
+    tool = str(c.path / "tools" / "profile_kernels.py")
+    got.update(parse_profile(c.run("profile-sph", [tool, "sph", "--reach", "3"], left()), "sph"))
+    got.update(parse_profile(c.run("profile-coupled", [tool, "coupled"], left()), "coupled"))
+    for model in ("permeable", "impermeable") if case_dir is not None else ():
+        f = case_dir / f"overflow_full_{model}.toml"
+        got.update(parse_profile(c.run(f"profile-overflow-{model}", [tool, "overflow", "--case", str(f)], left()),
+                                 f"overflow_{model}"))
+    return got
+
+
 def full_case(given: Path | None, first: Checkout, work: Path, out: Path, budget: float) -> Path | None:
     """The full overflow case files: the given folder, or built once with the first checkout."""
     if given is not None:
@@ -182,6 +202,8 @@ def check(c: Checkout, parts: list[str], ref: Path | None, case_dir: Path | None
             got.update(parse_overflow(c.run(f"overflow-{model}", ["-m", "sphdem", "bench", "overflow", "--case", str(f),
                                                                    "--steps", "100", "--exchange", "1", "--graph",
                                                                    "on"], left()), model))
+    if "profile" in parts:
+        got.update(profile(c, case_dir, left))
     return got
 
 
@@ -235,7 +257,7 @@ def main(argv=None) -> int:
     case_dir = None
     results = {}
     for part in parts:  # part by part, the checkouts side by side: a cut-off run still compares like with like
-        if part == "overflow":
+        if part in ("overflow", "profile") and case_dir is None:
             case_dir = full_case(args.full_case, checkouts[0], work, args.out, deadline - time.time())
         for c in checkouts:
             if c.label == "baseline" and part not in TIMED:
