@@ -115,8 +115,14 @@ def parse_compare(text: str) -> dict:
 
 
 def parse_sph(text: str) -> dict:
-    r = rows(text, "4M")
-    return {"sph_4M_ms_per_step": float(r[0][7]) if r else None, "sph_4M_particles": int(r[0][1]) if r else None}
+    """ms per step at 4 M with each neighbour search; the headline figure is the faster one's."""
+    got = {"sph_4M_ms_per_step": None, "sph_4M_particles": None, "sph_4M_search": None}
+    for r in rows(text, "4M"):
+        search, ms = (r[6], float(r[8])) if r[6] in ("cells", "list") else ("cells", float(r[7]))
+        got[f"sph_4M_{search}_ms"] = ms
+        if got["sph_4M_ms_per_step"] is None or ms < got["sph_4M_ms_per_step"]:
+            got.update(sph_4M_ms_per_step=ms, sph_4M_particles=int(r[1]), sph_4M_search=search)
+    return got
 
 
 def parse_dem(text: str) -> dict:
@@ -188,8 +194,11 @@ def check(c: Checkout, parts: list[str], ref: Path | None, case_dir: Path | None
         got.update(parse_compare(c.run("compare", [str(c.path / "tools" / "compare_devices.py"), "check", str(ref)],
                                        left())))
     if "sph" in parts:
+        # both neighbour searches where the checkout has the neighbour list
+        search = ["--neighbours", "cells,list"] if "--neighbours" in (c.path / "sphdem/benches/sph.py").read_text() else []
         got.update(parse_sph(c.run("sph", ["-m", "sphdem", "bench", "sph", "--sizes", "4M", "--steps", "50",
-                                           "--reach", "3", "--sort-skin", "0.1", "--graph", "on"], left())))
+                                           "--reach", "3", "--sort-skin", "0.1", "--graph", "on", *search],
+                                   left())))
     if "dem" in parts:
         got.update(parse_dem(c.run("dem", ["-m", "sphdem", "bench", "dem", "--device", "cuda", "--liggghts-size", "0",
                                            "--liggghts-rate", "6.78e6"], left())))

@@ -17,13 +17,15 @@ from . import kernels_cells as kc
 from .cells import Grid
 
 
-def make_grid(lo, hi, support: float, reach: int, periodic: tuple[bool, bool, bool], skin: float = 0.0) -> Grid:
-    """Cells of edge >= (support + skin) / reach over the box lo..hi (m)."""
+def make_grid(lo, hi, support: float, reach: int, periodic: tuple[bool, bool, bool], skin: float = 0.0,
+              cell_skin: float | None = None) -> Grid:
+    """Cells of edge >= (support + cell_skin) / reach over the box lo..hi (m); ``cell_skin``
+    defaults to ``skin`` (a neighbour list reaching support + 2 skin asks for 2 skin)."""
     g = Grid()
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
     ext = hi - lo
-    target = (support + skin) / reach
+    target = (support + (skin if cell_skin is None else cell_skin)) / reach
     dims, inv_cell = [], []
     for k in range(3):
         n = max(1, int(math.floor(ext[k] / target))) if periodic[k] else max(1, int(math.ceil(ext[k] / target)))

@@ -52,6 +52,9 @@ class PassOptions:
     #: relative to the kernel-weighted mean p_ref of its neighbours, :func:`laws.shepard_share`) or
     #: "gradient" (:func:`laws.pressure_acceleration_difference` with the kernel-gradient correction)
     pinned_pressure: Literal["symmetric", "relative", "gradient"] = "symmetric"
+    #: neighbours read from the sort's neighbour list (``listed``/``count``) instead of walking the
+    #: cell rows; the list holds the walk's candidates within h + 2 skin, in the walk's order
+    listed: bool = False
 
 
 @wp.struct
@@ -293,16 +296,40 @@ def raise_maxima(stats: wp.array(dtype=float), acc: wp.vec3, mu_max: float):
         wp.atomic_max(stats, 1, mu_max)
 
 
+def _neighbour_terms(o: PassOptions, add_pair, other):
+    """What neighbour j (sorted index) adds to a's sums, where it lies within the support."""
+
+    @wp.func
+    def add_neighbour(s: PassSums, a: Own, i: int, j: int, xr: wp.array(dtype=wp.vec4),
+                      vp: wp.array(dtype=wp.vec4), g: Grid, k: KernelConstants, c: SphConstants,
+                      inv_eps: wp.array(dtype=float), mass: wp.array(dtype=float)):
+        t = s
+        b4 = xr[j]
+        d = a.x - wp.vec3(b4[0], b4[1], b4[2])
+        if wp.static(o.periodic):
+            d = separation(g, a.x, wp.vec3(b4[0], b4[1], b4[2]))
+        r2 = wp.dot(d, d)
+        if r2 < k.h2 and j != i:
+            m = c.mass
+            if wp.static(o.own_mass):
+                m = mass[j]
+            t = add_pair(t, a, other(a, b4, vp[j], m, d, r2, k), inv_eps, j, k, c)
+        return t
+
+    return add_neighbour
+
+
 def _build(o: PassOptions):
     own, other = _particle_terms(o)
     add_pressure, pressure_of_sums = _pressure_terms(o)
-    add_pair = _pair_terms(o, add_pressure)
+    add_neighbour = _neighbour_terms(o, _pair_terms(o, add_pressure), other)
     pieces = 2 if o.periodic else 1
     rows = (2 * o.reach + 1) ** 2 * pieces
 
     @wp.kernel(module="unique", enable_backward=False)
     def interact(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
-                 offsets: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
+                 offsets: wp.array(dtype=wp.int32), listed: wp.array(dtype=wp.int32),
+                 count: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
                  ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float),
                  stats: wp.array(dtype=float), want_stats: int, restart: int,
                  acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
@@ -311,21 +338,17 @@ def _build(o: PassOptions):
         i = wp.tid()
         a = own(xr[i], vp[i], kind[i], eps, i)
         s = empty_sums()
-        cc = cell_coord(g, a.x)
-        f = cell_fraction(g, a.x, cc)
-        for row in range(wp.static(rows)):
-            rng = neighbour_row(g, offsets, cc, f, row, wp.static(o.reach), wp.static(pieces), k.h2)
-            for j in range(rng[0], rng[1]):
-                b4 = xr[j]
-                d = a.x - wp.vec3(b4[0], b4[1], b4[2])
-                if wp.static(o.periodic):
-                    d = separation(g, a.x, wp.vec3(b4[0], b4[1], b4[2]))
-                r2 = wp.dot(d, d)
-                if r2 < k.h2 and j != i:
-                    m = c.mass
-                    if wp.static(o.own_mass):
-                        m = mass[j]
-                    s = add_pair(s, a, other(a, b4, vp[j], m, d, r2, k), inv_eps, j, k, c)
+        if wp.static(o.listed):
+            n = xr.shape[0]
+            for q in range(count[i]):
+                s = add_neighbour(s, a, i, listed[q * n + i], xr, vp, g, k, c, inv_eps, mass)
+        else:
+            cc = cell_coord(g, a.x)
+            f = cell_fraction(g, a.x, cc)
+            for row in range(wp.static(rows)):
+                rng = neighbour_row(g, offsets, cc, f, row, wp.static(o.reach), wp.static(pieces), k.h2)
+                for j in range(rng[0], rng[1]):
+                    s = add_neighbour(s, a, i, j, xr, vp, g, k, c, inv_eps, mass)
         acc_p = pressure_of_sums(s, a)
         acc_a = s.acc + a.eps * acc_p
         if wp.static(o.porous):

@@ -16,6 +16,7 @@ import warp as wp
 
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, FluidState, Neighbours, ParticleKind
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
+from sphdem.adapters.neighbours.neighbour_list import NeighbourList, list_capacity
 from sphdem.adapters.neighbours.wendland import kernel_constants
 from sphdem.errors import SimulationAborted, raise_if_device_error
 
@@ -113,13 +114,21 @@ class SphSolver(FluidSolver):
         self.pass_state = self.xr
         self._spare = {k: wp.empty_like(a) for k, a in self.state.fields().items()}
         self._no_mass = wp.zeros(1, dtype=float, device=d)  # the pass's mass argument when it reads none
+        self._no_list = wp.zeros(1, dtype=wp.int32, device=d)  # its neighbour-list arguments over cells
 
     def _cell_list(self, reach: int) -> None:
         sph, dom, d = self.case.sph, self.case.domain, self.device
         self.reach = reach
         # re-sort by cell only when a particle may have left its skin (0: every step)
         self.skin = sph.sort_skin * sph.dp
-        self.grid = make_grid(dom.min, dom.max, self.params.support, reach, self.periodic, self.skin)
+        listed = sph.neighbour_search == "list"
+        # a list reaches h + 2 skin from the sorted positions: cells of (h + 2 skin) / reach
+        self.grid = make_grid(dom.min, dom.max, self.params.support, reach, self.periodic, self.skin,
+                              cell_skin=2.0 * self.skin if listed else self.skin)
+        self.neighbour_list = None
+        if listed:
+            capacity = sph.neighbour_capacity or list_capacity(self.params.support, self.skin, sph.dp)
+            self.neighbour_list = NeighbourList(self.n, capacity, self.params.support, self.skin, d)
         self.x_sorted = wp.zeros(self.n if self.skin > 0 else 1, dtype=wp.vec3, device=d)  #: positions at the last sort
         self.since_sort = wp.zeros(1, dtype=wp.int32, device=d)  #: steps since the last sort
         self.sort_due = wp.zeros(1, dtype=wp.int32, device=d)
@@ -132,6 +141,7 @@ class SphSolver(FluidSolver):
     def _pass_options(self) -> PassOptions:
         sph, o, pinned = self.case.sph, self.options, self.options.pinned
         return PassOptions(periodic=any(self.periodic), reach=self.reach, diffusion=sph.density_diffusion,
+                           listed=self.neighbour_list is not None,
                            artificial_viscosity=sph.artificial_viscosity > 0, laminar_viscosity=self.params.nu > 0,
                            porous=o.porous, volume_form=o.porous and o.porous_pressure == "volume",
                            own_mass=self.state.mass is not None,
@@ -205,6 +215,8 @@ class SphSolver(FluidSolver):
             else:
                 setattr(s, k, self._spare[k])
                 self._spare[k] = a
+        if self.neighbour_list is not None:
+            self.neighbour_list.build(s.x, self.cells.offsets, self.grid, self.reach)
         if self.skin > 0:
             wp.launch(kg.assign, dim=self.n, inputs=[s.x], outputs=[self.x_sorted], device=d)
             wp.launch(kg.sorted_now, dim=1, inputs=[self.since_sort, self.sort_due], device=d)
@@ -236,8 +248,11 @@ class SphSolver(FluidSolver):
         out = s.acc_pressure_sum if s.acc_pressure_sum is not None else self.acc  # written only when porous
         inv_eps = s.inv_eps if s.inv_eps is not None else s.eps
         mass = s.mass if s.mass is not None else self._no_mass
+        nl = self.neighbour_list
+        listed, count = (nl.listed, nl.count) if nl is not None else (self._no_list, self._no_list)
         wp.launch(self.kernel, dim=self.n,
-                  inputs=[self.xr, self.vp, s.kind, self.cells.offsets, self.grid, self.kconst, self.const, s.ext,
+                  inputs=[self.xr, self.vp, s.kind, self.cells.offsets, listed, count, self.grid, self.kconst,
+                          self.const, s.ext,
                           s.eps, inv_eps, self.stats, int(p == 0), restart],
                   outputs=[self.acc, self.drho, out, mass], device=self.device)
 
@@ -316,6 +331,10 @@ class SphSolver(FluidSolver):
         self._time, self._steps = time, steps
         if faults > 0:
             raise self._aborted()
+        if self.neighbour_list is not None and (longest := self.neighbour_list.overflowed()):
+            raise SimulationAborted(f"neighbour list full: a particle has {longest} neighbours within support + "
+                                    f"2 sort_skin, the list holds {self.neighbour_list.capacity} "
+                                    "(raise [sph].neighbour_capacity)", time, steps, [])
 
     def advance(self, until: float) -> None:
         """Step until the simulated time equals ``until`` (the last step is shortened)."""

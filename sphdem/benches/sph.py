@@ -33,6 +33,8 @@ def add_arguments(parser):
     parser.add_argument("--sort-skin", default="0,0.1", help="[sph].sort_skin values to compare, in dp (comma list; "
                         "0 = re-sort every step; > 0 re-sorts when a particle may leave the skin and at least "
                         "every sort_interval_max = 10 steps, as GPUSPH rebuilds its list)")
+    parser.add_argument("--neighbours", default="cells,list", help="[sph].neighbour_search values to compare "
+                        "(comma list of cells, list)")
 
 
 
@@ -70,15 +72,17 @@ def main(args) -> int:
     print(f"sphdem bench sph: {CASE.name} on {device} ({dev.name}), warp {wp.config.version}, float32, "
           f"support {base.sph.support_factor} dp, {base.sph.density_diffusion} diffusion")
     print("GPUSPH on the same H100: 8.77 ms/step at 4.11 M (4.68e8 particle-steps/s), 2.81 ms at 1.03 M")
-    head = (f"{'size':>5} {'particles':>10} {'neigh':>6} {'integrator':>10} {'reach':>5} {'skin':>5} {'graph':>5} "
+    head = (f"{'size':>5} {'particles':>10} {'neigh':>6} {'integrator':>10} {'reach':>5} {'skin':>5} {'search':>6} "
+            f"{'graph':>5} "
             f"{'ms/step':>8} {'part-steps/s':>12} {'sort ms':>8} {'force ms':>9} {'other ms':>9}")
     print(head)
     for size in args.sizes.split(","):
         dp = SIZES.get(size) or float(size)
         particles = None
-        for integ, skin in ((i, float(k)) for i in args.integrator.split(",") for k in args.sort_skin.split(",")):
+        for integ, skin, search in ((i, float(k), m) for i in args.integrator.split(",")
+                                    for k in args.sort_skin.split(",") for m in args.neighbours.split(",")):
             case = dataclasses.replace(base, sph=dataclasses.replace(base.sph, dp=dp, integrator=integ,
-                                                                     sort_skin=skin))
+                                                                     sort_skin=skin, neighbour_search=search))
             particles = particles or build(case, derive(case))
             for reach in (int(r) for r in args.reach.split(",")):
                 for graph in (g == "on" for g in args.graph.split(",")):
@@ -88,6 +92,6 @@ def main(args) -> int:
                     # with a skin the sort runs every few steps: "other" then holds its share
                     other = r["ms"] - r["interact_ms"] - (r["sort_ms"] if skin == 0 else 0.0)
                     print(f"{size:>5} {r['n']:>10d} {r['neighbours']:>6.1f} {integ:>10} {reach:>5d} {skin:>5g} "
-                          f"{'on' if graph else 'off':>5} {r['ms']:>8.3f} {r['n'] / r['ms'] * 1e3:>12.3e} "
+                          f"{search:>6} {'on' if graph else 'off':>5} {r['ms']:>8.3f} {r['n'] / r['ms'] * 1e3:>12.3e} "
                           f"{r['sort_ms']:>8.3f} {r['interact_ms']:>9.3f} {other:>9.3f}", flush=True)
     return 0
