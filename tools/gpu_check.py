@@ -20,8 +20,9 @@ the parts run in the order given:
 - ``overflow``: ``sphdem bench overflow`` on the full case (both models, N = 1, graph); the case
   files come from ``--full-case`` or are built here (``overflow.geometry --config full``) and
   copied to ``--out`` so that a later call can carry them;
-- ``profile``: ``tools/profile_kernels.py`` (GPU time per kernel) on the sph, coupled and, where
-  the full case is at hand, overflow steps; the logs go to ``--out``, the totals to the table.
+- ``profile``: ``tools/profile_kernels.py`` (GPU time per kernel) on the steps of the parts
+  given (sph, coupled, overflow: after the part ``overflow``); the logs go to ``--out``, the
+  totals to the table.
 
 The table and ``gpu-check.json`` go to ``--out``; the JSON is the record docs/bench/gpu-latest.json
 keeps (card, date, commit and each figure, the baseline's beside it).
@@ -154,11 +155,14 @@ def parse_profile(text: str, what: str) -> dict:
             f"profile_{what}_gpu_ms": float(m.group(2)) if m else None}
 
 
-def profile(c: "Checkout", case_dir: Path | None, left) -> dict:
+def profile(c: "Checkout", timed: list[str], case_dir: Path | None, left) -> dict:
+    """Kernel profiles of the steps the check times (``timed``: its parts)."""
     got = {}
     tool = str(c.path / "tools" / "profile_kernels.py")
-    got.update(parse_profile(c.run("profile-sph", [tool, "sph", "--reach", "3"], left()), "sph"))
-    got.update(parse_profile(c.run("profile-coupled", [tool, "coupled"], left()), "coupled"))
+    if "sph" in timed:
+        got.update(parse_profile(c.run("profile-sph", [tool, "sph", "--reach", "3"], left()), "sph"))
+    if "coupled" in timed:
+        got.update(parse_profile(c.run("profile-coupled", [tool, "coupled"], left()), "coupled"))
     for model in ("permeable", "impermeable") if case_dir is not None else ():
         f = case_dir / f"overflow_full_{model}.toml"
         got.update(parse_profile(c.run(f"profile-overflow-{model}", [tool, "overflow", "--case", str(f)], left()),
@@ -184,7 +188,8 @@ def full_case(given: Path | None, first: Checkout, work: Path, out: Path, budget
     return folder
 
 
-def check(c: Checkout, parts: list[str], ref: Path | None, case_dir: Path | None, deadline: float) -> dict:
+def check(c: Checkout, parts: list[str], ref: Path | None, case_dir: Path | None, deadline: float,
+          timed: list[str] = ()) -> dict:
     left = lambda: deadline - time.time()  # noqa: E731
     got: dict = {"commit": c.commit}
     if "tests" in parts:
@@ -212,7 +217,7 @@ def check(c: Checkout, parts: list[str], ref: Path | None, case_dir: Path | None
                                                                    "--steps", "100", "--exchange", "1", "--graph",
                                                                    "on"], left()), model))
     if "profile" in parts:
-        got.update(profile(c, case_dir, left))
+        got.update(profile(c, timed, case_dir, left))
     return got
 
 
@@ -266,12 +271,12 @@ def main(argv=None) -> int:
     case_dir = None
     results = {}
     for part in parts:  # part by part, the checkouts side by side: a cut-off run still compares like with like
-        if part in ("overflow", "profile") and case_dir is None:
+        if part == "overflow" and case_dir is None:
             case_dir = full_case(args.full_case, checkouts[0], work, args.out, deadline - time.time())
         for c in checkouts:
             if c.label == "baseline" and part not in TIMED:
                 continue  # the baseline is timed beside this checkout, not tested again
-            results.setdefault(c.label, {}).update(check(c, [part], args.ref, case_dir, deadline))
+            results.setdefault(c.label, {}).update(check(c, [part], args.ref, case_dir, deadline, parts))
     text = table(results, head)
     (args.out / "gpu-check.txt").write_text(text + "\n")
     record = dict(head, **results["this"], gpusph_4M_ms_per_step=None,
