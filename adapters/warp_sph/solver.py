@@ -412,6 +412,8 @@ class SphSolver(FluidSolver):
             self.since_sort.assign(arrays["sph_since_sort"])
             self.sort_due.zero_()
             self.cells.build(self.x_sorted, self.n)
+            if self.neighbour_list is not None:  # listed from the same positions, in the same order
+                self.neighbour_list.build(self.x_sorted, self.cells.offsets, self.grid, self.reach)
         self._time, self._steps = float(meta["time"]), int(meta["steps"])
         self.verlet_count = int(meta["verlet_count"])
         self.time_d.fill_(self._time)

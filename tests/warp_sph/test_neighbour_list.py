@@ -61,3 +61,4 @@ def test_a_full_list_stops_the_run(device, tmp_path):
     s = solver(tmp_path, device, 0.1, "list", capacity=40)
     with pytest.raises(SimulationAborted, match=r"neighbour list full: a particle has \d+ neighbours .* holds 40"):
         s.advance(0.001)
+

@@ -48,13 +48,16 @@ def sphdem(*args):
     return [sys.executable, "-m", "sphdem", *args]
 
 
-@pytest.mark.slow(seconds=91)
+@pytest.mark.slow(seconds=120)
 def test_killed_run_resumes_to_the_same_result(tmp_path):
-    # the skin variant re-sorts only now and then: its checkpoint must carry the cells' positions
-    for integrator, skin in (("symplectic", 0.0), ("verlet", 0.0), ("symplectic", 0.1)):
-        name = f"{integrator}_{skin:g}"
+    # the skin variants re-sort only now and then: their checkpoints must carry the cells' positions,
+    # from which the neighbour list is listed again
+    for integrator, skin, search in (("symplectic", 0.0, "cells"), ("verlet", 0.0, "cells"),
+                                     ("symplectic", 0.1, "cells"), ("symplectic", 0.1, "list")):
+        name = f"{integrator}_{skin:g}_{search}"
         case = tmp_path / f"{name}.toml"
-        case.write_text(CASE.format(integrator=integrator, skin=skin))
+        case.write_text(CASE.format(integrator=integrator, skin=skin).replace(
+            "[sph]", f'[sph]\nneighbour_search = "{search}"'))
         full, cut = tmp_path / f"full_{name}", tmp_path / f"cut_{name}"
         subprocess.run(sphdem("run", str(case), "--device", "cpu", "--out", str(full)), check=True,
                        capture_output=True, timeout=600)
