@@ -201,7 +201,7 @@ class Coupler:
 
     def fluid_at_spheres(self) -> None:
         """Fluid averages (velocity, density) at each permeable sphere, and its drag."""
-        if self.n_dem == 0:
+        if self.n_dem == 0 or not self.porous:  # no permeable sphere: no drag (fd, norm stay zero)
             return
         s, nb = self.fluid.state, self.fluid.neighbours
         wp.launch(ks.fluid_rows, dim=(self.n_dem, self.threads_per_sphere),
@@ -214,7 +214,7 @@ class Coupler:
 
     def drag_reaction(self) -> None:
         """Minus each sphere's drag, shared among the fluid particles with the weights that averaged it."""
-        if self.n_dem == 0:
+        if self.n_dem == 0 or not self.porous:  # no drag: the fluid's ext stays zero
             return
         fluid = self.fluid
         s = fluid.state
