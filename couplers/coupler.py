@@ -85,18 +85,15 @@ class Coupler:
         """The coupler's DEM cells (support / DEM_REACH) and its reach into the fluid's cells."""
         c, fluid = case.coupling, self.fluid
         lo, hi = case.domain.min, case.domain.max
-        for k, axis in enumerate("xyz"):
-            if fluid.periodic[k] and hi[k] - lo[k] < 3.0 * c.support * (1 - 1e-9):
+        for k, axis in enumerate("xyz"):  # each sphere or particle then has one image within the support
+            if fluid.periodic[k] and hi[k] - lo[k] < 2.0 * c.support * (1 - 1e-9):
                 raise CaseError("coupling.support", f"the periodic {axis} extent {hi[k] - lo[k]:g} m must be at least "
-                                f"three coupling supports ({3 * c.support:g} m)")
+                                f"two coupling supports ({2 * c.support:g} m)")
         self.dgrid = make_grid(lo, hi, c.support, int(kc.DEM_REACH), fluid.periodic)
         self.dcells = CellList(self.dgrid, max(1, self.n_dem), self.device)
         grid = fluid.neighbours.grid
         edge = min(float(grid.cell[k]) for k in range(3))
         self.reach = int(math.ceil((c.support + float(grid.skin)) / edge - 1e-9))
-        for k, axis in enumerate("xyz"):
-            if fluid.periodic[k] and int(grid.dims[k]) < 2 * self.reach + 1:
-                raise CaseError("coupling.support", f"{c.support:g} m is too large for the periodic {axis} extent")
 
     def _arrays(self, case, models: np.ndarray) -> None:
         d, n, n_sph = self.device, max(1, self.n_dem), self.fluid.n

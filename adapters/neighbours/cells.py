@@ -16,6 +16,12 @@ so the candidates approach the support sphere as cells shrink (reach 2 = cells o
 skin (particles sorted a few steps ago, each moved less than the skin since) the pruning
 distance is h + skin. ``pieces`` is 2 on grids periodic in x, where a row may wrap round and
 split in two, else 1.
+
+A periodic axis of fewer than 2 reach + 1 cells (an extent under about 2.5 supports) would
+visit some cells twice: there the walk visits each of its cells once (the whole x-row; of the
+y and z offsets the first ``dims`` ones), and prunes a cell by the nearest of its images. Each
+neighbour is then counted once, at its nearest image: exact while the extent is at least two
+supports (no particle has two images within h), the least periodic extent the solver accepts.
 """
 import warp as wp
 
@@ -80,6 +86,21 @@ def face_gap(d: int, frac: float, edge: float):
 
 
 @wp.func
+def thin(n: int, periodic: int, reach: int):
+    """Whether a periodic axis of n cells is too short for 2 reach + 1 distinct cells."""
+    return periodic != 0 and n < 2 * reach + 1
+
+
+@wp.func
+def offset_gap(d: int, frac: float, edge: float, n: int, thin_axis: bool):
+    """face_gap of the cell d away, on a thin periodic axis that of its nearest image."""
+    if not thin_axis:
+        return face_gap(d, frac, edge)
+    m = ((d % n) + n) % n
+    return wp.min(face_gap(m, frac, edge), face_gap(m - n, frac, edge))
+
+
+@wp.func
 def wrap_or_skip(c: int, n: int, periodic: int):
     """Cell coordinate c wrapped into 0..n-1 on a periodic axis; -1 if outside a bounded one."""
     if c >= 0 and c < n:
@@ -97,12 +118,16 @@ def row_range(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec
     ``piece`` 0/1 covers a row split in two by wrapping along a periodic x; (0, 0) = nothing.
     """
     empty = wp.vec2i(0, 0)
+    thin_y = thin(g.dims[1], g.periodic[1], reach)
+    thin_z = thin(g.dims[2], g.periodic[2], reach)
+    if (thin_y and dy + reach >= g.dims[1]) or (thin_z and dz + reach >= g.dims[2]):
+        return empty  # an offset that repeats a cell of this thin axis
     cy = wrap_or_skip(c[1] + dy, g.dims[1], g.periodic[1])
     cz = wrap_or_skip(c[2] + dz, g.dims[2], g.periodic[2])
     if cy < 0 or cz < 0:
         return empty
-    gy = face_gap(dy, f[1], g.cell[1])
-    gz = face_gap(dz, f[2], g.cell[2])
+    gy = offset_gap(dy, f[1], g.cell[1], g.dims[1], thin_y)
+    gz = offset_gap(dz, f[2], g.cell[2], g.dims[2], thin_z)
     reach2 = h2
     if g.skin > 0.0:  # a neighbour within h now was within h + skin of where it was sorted
         hs = wp.sqrt(h2) + g.skin
@@ -110,6 +135,11 @@ def row_range(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec
     rem2 = reach2 - gy * gy - gz * gz
     if rem2 <= 0.0:
         return empty
+    if thin(g.dims[0], g.periodic[0], reach):  # the whole row, once
+        if piece == 1:
+            return empty
+        base0 = g.dims[0] * (cy + g.dims[1] * cz)
+        return wp.vec2i(offsets[base0], offsets[base0 + g.dims[0]])
     # trim the row's ends to the cells that can hold a neighbour
     lo = reach
     while lo > 0:

@@ -37,7 +37,7 @@ class Domain:
     min: Vec3 = key(doc="lower corner", unit="m")
     max: Vec3 = key(doc="upper corner", unit="m")
     periodic: list[Axis] = key([], doc="axes along which the domain wraps around; each such extent must "
-                                       "be at least three kernel supports and a whole number of dp")
+                                       "be at least two kernel supports and a whole number of dp")
 
     def validate(self, path):
         _check_box(path, self.min, self.max)

@@ -12,7 +12,9 @@ import numpy as np
 
 from sphdem.errors import CaseError
 
-PERIODIC_SUPPORTS = 3.0  #: the least extent of a periodic axis, in kernel supports
+#: the least extent of a periodic axis, in kernel supports: each neighbour then has one image
+#: within the support (adapters/neighbours/cells.py)
+PERIODIC_SUPPORTS = 2.0
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,7 @@ def derive(case) -> SphParameters:
         k = "xyz".index(axis)
         length = case.domain.max[k] - case.domain.min[k]
         if length < PERIODIC_SUPPORTS * support * (1 - 1e-9):
-            raise CaseError("domain.periodic", f"the {axis} extent {length:g} m must be at least three kernel "
+            raise CaseError("domain.periodic", f"the {axis} extent {length:g} m must be at least two kernel "
                             f"supports ({PERIODIC_SUPPORTS * support:g} m) to be periodic")
         # The lattices that fill the extent meet their own images across the seam: off a whole
         # number of dp the seam holds a gap (or an overlap), a defect that seeds noise into a

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdem.adapters.warp_sph.parameters import PERIODIC_SUPPORTS
 from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
@@ -93,10 +92,13 @@ def at_resolution(base, n: int):
                            for p in case.probes])
 
 
+SLICE_SUPPORTS = 3.0  #: the periodic slice's width in kernel supports (the validated geometry)
+
+
 def across(case) -> int:
-    """Particles across the periodic slice: the three kernel supports that the solver asks of a
-    periodic extent, and one dp more (10 at a support of 3 dp)."""
-    return math.ceil(PERIODIC_SUPPORTS * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
+    """Particles across the periodic slice: three kernel supports and one dp more (10 at a
+    support of 3 dp)."""
+    return math.ceil(SLICE_SUPPORTS * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
 
 
 def solution_change(coarse: tuple[np.ndarray, np.ndarray], fine: tuple[np.ndarray, np.ndarray]) -> float:
