@@ -128,7 +128,8 @@ def wall_count(w, dp: float, layers: int) -> int:
 
 def sph_counts(case) -> tuple[int, int]:
     """(fluid, wall) particles of the case's SPH lattices; a bed box (porosity < 1) holds about its
-    porosity's share of the lattice."""
+    porosity's share of the lattice. An stl wall is counted by filling its mesh."""
+    from sphdem.adapters.warp_sph.mesh_walls import mesh_wall_points
     from sphdem.adapters.warp_sph.parameters import wall_layers
 
     dp = case.sph.dp
@@ -137,7 +138,8 @@ def sph_counts(case) -> tuple[int, int]:
         n = _prod(_cells(b.min, b.max, dp))
         fluid += n if b.porosity >= 1.0 else int(round(b.porosity * n))
     layers = wall_layers(case.sph)
-    return fluid, sum(wall_count(w, dp, layers) for w in case.walls)
+    return fluid, sum(len(mesh_wall_points(case, i, dp, layers)) if w.type == "stl" else wall_count(w, dp, layers)
+                      for i, w in enumerate(case.walls))
 
 
 def sph_estimate(case) -> Estimate | None:

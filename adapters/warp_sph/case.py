@@ -127,15 +127,17 @@ class FluidBox:
 
 @dataclass(frozen=True, kw_only=True)
 class Wall:
-    """Boundary particles in layers: a tank (hollow box), a solid block, or a plane panel.
+    """Boundary particles in layers: a tank (hollow box), a solid block, a plane panel, or a mesh.
 
     A tank's [min, max] is the inside the fluid sees; its layers go outwards, the first at
     dp/2 outside each face, so the wall surface lies on the given box. A block's particles
     fill [min, max]. A plane is the rectangle origin + s u + t v (0 <= s, t <= 1) with its
-    layers on the side opposite to u x v (the normal points into the fluid).
+    layers on the side opposite to u x v (the normal points into the fluid). An stl wall is a
+    closed triangle mesh (STL or OBJ) filled on the fluid's lattice on its ``solid`` side
+    (docs/sph.md, adapters/warp_sph/mesh_walls.py).
     """
 
-    type: Literal["tank", "block", "plane"] = key(doc="wall geometry")
+    type: Literal["tank", "block", "plane", "stl"] = key(doc="wall geometry")
     name: str = key("", doc="label used in output and motion")
     min: Vec3 | None = key(None, doc="tank/block: lower corner", unit="m")
     max: Vec3 | None = key(None, doc="tank/block: upper corner", unit="m")
@@ -144,6 +146,17 @@ class Wall:
     origin: Vec3 | None = key(None, doc="plane: a corner of the panel", unit="m")
     u: Vec3 | None = key(None, doc="plane: first edge vector", unit="m")
     v: Vec3 | None = key(None, doc="plane: second edge vector", unit="m")
+    file: str = key("", doc="stl: closed triangle mesh (.stl or .obj), relative to the case file", path=True)
+    solid: Literal["inside", "outside"] = key(
+        "inside", doc="stl: the side of the surface the particles fill: inside (a caisson, an obstacle) or "
+        "outside (a tank whose inside holds the fluid)")
+    scale: float = key(1.0, doc="stl: factor applied to the file's coordinates", check=positive)
+    axis_scale: Vec3 = key((1.0, 1.0, 1.0), doc="stl: further factors per axis, applied with scale")
+    rotation: Vec3 = key((0.0, 0.0, 0.0), doc="stl: angles (a, b, c) turning the scaled mesh about the file's "
+                         "origin: a about x, then b about the fixed y, then c about the fixed z", unit="rad")
+    offset: Vec3 = key((0.0, 0.0, 0.0), doc="stl: translation applied after scaling and rotation", unit="m")
+    lattice_origin: Vec3 | None = key(None, doc="stl: the lattice filled is lattice_origin + (i + 1/2) dp; "
+                                      "unset = the min of the first [[fluid]] box of porosity 1", unit="m")
     velocity_history: list[list[float]] = key(
         [], doc="prescribed motion: rows [t, vx, vy, vz], linear in between, held outside; empty = fixed",
         unit="s, m/s")
@@ -154,6 +167,12 @@ class Wall:
                 if getattr(self, k) is None:
                     raise CaseError(f"{path}.{k}", f"required for a {self.type} wall")
             _check_box(path, self.min, self.max)
+        elif self.type == "stl":
+            if not self.file:
+                raise CaseError(f"{path}.file", "required for an stl wall")
+            for i, c in enumerate("xyz"):
+                if not self.axis_scale[i] > 0:
+                    raise CaseError(f"{path}.axis_scale", f"{c} factor must be > 0 (got {self.axis_scale[i]})")
         else:
             for k in ("origin", "u", "v"):
                 if getattr(self, k) is None:

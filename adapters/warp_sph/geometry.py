@@ -3,7 +3,8 @@
 Every particle sits on a cubic lattice of spacing dp. Fluid fills each [[fluid]] box at
 min + (i + 1/2) dp. A tank's layers lie outside its inner box at (k + 1/2) dp, so the wall
 surface is the box itself; a block is a shell of layers inside its box; a plane panel has
-its layers behind the panel (opposite to u x v). Fluid particles closer than 0.75 dp to a
+its layers behind the panel (opposite to u x v); an stl wall fills a mesh's solid side
+(mesh_walls.py). Fluid particles closer than 0.75 dp to a
 wall particle are removed, so walls may cut through fluid boxes.
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ from scipy.spatial import cKDTree
 
 from sphdem.adapters.fluid_solver import ParticleKind
 
+from .mesh_walls import mesh_wall_points
 from .parameters import SphParameters, wall_layers
 
 FACES = {"-x": (0, -1), "+x": (0, 1), "-y": (1, -1), "+y": (1, 1), "-z": (2, -1), "+z": (2, 1)}
@@ -182,6 +184,8 @@ def wall_particles(case, dp: float, layers: int):
             pts = block_points(w.min, w.max, dp, layers)
             if w.rotation_z:
                 pts = rotate_about_z(pts, 0.5 * (np.asarray(w.min) + np.asarray(w.max)), w.rotation_z)
+        elif w.type == "stl":
+            pts = mesh_wall_points(case, i, dp, layers)
         else:
             pts = plane_points(w.origin, w.u, w.v, dp, layers)
         body = -1

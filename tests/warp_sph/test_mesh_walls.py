@@ -1,0 +1,186 @@
+"""stl walls of the SPH solver: a closed mesh filled with boundary particles on its solid side."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdem.adapters.warp_sph.geometry import block_points, build, tank_points, wall_particles
+from sphdem.adapters.warp_sph.mesh_walls import point_triangle_distances, winding_numbers
+from sphdem.adapters.warp_sph.parameters import derive
+from sphdem.case import load, loads
+from sphdem.errors import CaseError
+
+DP, LAYERS = 0.02, 3
+# the unit box's corner c = i + 2 j + 4 k at (i, j, k); the 12 facets with outward normals
+UNIT = [(i, j, k) for k in (0, 1) for j in (0, 1) for i in (0, 1)]
+FACETS = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
+          (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)]
+
+CASE = """
+[domain]
+min = [-0.3, -0.3, -0.3]
+max = [0.9, 0.8, 0.7]
+periodic = {periodic}
+[sph]
+dp = 0.02
+wall_layers = 3
+[[fluid]]
+min = {fluid_min}
+max = [0.3, 0.3, 0.1]
+[[walls]]
+{wall}
+[run]
+end_time = 0.1
+"""
+
+
+def box_triangles(lo, hi, facets=FACETS) -> np.ndarray:
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return np.array([[lo + np.array(UNIT[c]) * (hi - lo) for c in f] for f in facets])
+
+
+def write_stl(path, tris) -> None:
+    lines = ["solid s"]
+    for t in tris:
+        lines += ["facet normal 0 0 0", "outer loop"] + [f"vertex {float(v[0])!r} {float(v[1])!r} {float(v[2])!r}" for v in t]
+        lines += ["endloop", "endfacet"]
+    path.write_text("\n".join(lines + ["endsolid s"]) + "\n")
+
+
+def case_with(tmp_path, wall: str, fluid_min=(0.1, 0.2, 0.0), periodic="[]"):
+    return loads(CASE.format(wall=wall, fluid_min=list(fluid_min), periodic=periodic), str(tmp_path / "case.toml"))
+
+
+def walls_of(case) -> np.ndarray:
+    return wall_particles(case, DP, LAYERS)[0]
+
+
+LO, HI = (0.1, 0.2, 0.0), (0.5, 0.4, 0.3)
+
+
+def test_a_closed_box_mesh_gives_the_block_of_that_box_bit_for_bit(tmp_path):
+    write_stl(tmp_path / "box.stl", box_triangles(LO, HI))
+    block = block_points(LO, HI, DP, LAYERS)
+    # on the fluid's lattice (the fluid box's corner is the block's), and on a lattice given explicitly
+    for wall, fluid_min in (('type = "stl"\nfile = "box.stl"', LO),
+                            ('type = "stl"\nfile = "box.stl"\nlattice_origin = [0.1, 0.2, 0.0]', (0.0, 0.0, 0.0))):
+        pts = walls_of(case_with(tmp_path, wall, fluid_min))
+        assert len(pts) == len(block) == 2496
+        assert pts.tobytes() == block.tobytes()
+
+
+def test_a_box_mesh_on_the_fluid_lattice_gives_the_block_points_to_round_off(tmp_path):
+    # corner 5 and 10 dp from the fluid's (0, 0, 0): the same lattice points, summed another way
+    write_stl(tmp_path / "box.stl", box_triangles(LO, HI))
+    pts = walls_of(case_with(tmp_path, 'type = "stl"\nfile = "box.stl"', (0.0, 0.0, 0.0)))
+    block = block_points(LO, HI, DP, LAYERS)
+    assert pts.shape == block.shape and np.allclose(pts, block, rtol=0, atol=1e-12)
+
+
+def test_scale_axis_scale_rotation_offset_and_obj_place_the_same_box(tmp_path):
+    # the unit cube as an OBJ, turned a quarter about z (x -> y): [0, 0.2] x [0, 0.4] x [0, 0.3] in
+    # the file's units after scale and axis_scale, to x in [-0.4, 0] then moved to LO
+    (tmp_path / "unit.obj").write_text("".join(f"v {x} {y} {z}\n" for x, y, z in UNIT)
+                                       + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in FACETS))
+    wall = ('type = "stl"\nfile = "unit.obj"\nscale = 0.5\naxis_scale = [0.4, 0.8, 0.6]\n'
+            f"rotation = [0.0, 0.0, {np.pi / 2!r}]\noffset = [0.5, 0.2, 0.0]")
+    pts = walls_of(case_with(tmp_path, wall, LO))
+    block = block_points(LO, HI, DP, LAYERS)
+    assert pts.shape == block.shape and np.allclose(pts, block, rtol=0, atol=1e-12)
+
+
+def test_the_outside_of_a_box_mesh_is_the_tank_less_what_lies_beyond_every_support(tmp_path):
+    write_stl(tmp_path / "box.stl", box_triangles(LO, HI))
+    pts = walls_of(case_with(tmp_path, 'type = "stl"\nfile = "box.stl"\nsolid = "outside"', LO))
+    tank = tank_points(LO, HI, DP, LAYERS, [])
+    kept = np.isin(tank.view("V24").ravel(), pts.view("V24").ravel())
+    assert kept.sum() == len(pts) == 5476  # every stl point is a tank point, bit for bit
+    gap = np.maximum(np.maximum(np.subtract(LO, tank), np.subtract(tank, HI)), 0.0)
+    distance = np.linalg.norm(gap, axis=1)
+    assert np.all(distance[kept] < LAYERS * DP) and np.all(distance[~kept] >= LAYERS * DP)
+    assert (~kept).sum() == 260  # the tank's edges and corners
+
+
+def test_inward_normals_give_the_same_particles(tmp_path):
+    write_stl(tmp_path / "out.stl", box_triangles(LO, HI))
+    write_stl(tmp_path / "in.stl", box_triangles(LO, HI)[:, ::-1])
+    for solid in ("inside", "outside"):
+        a, b = (walls_of(case_with(tmp_path, f'type = "stl"\nfile = "{f}"\nsolid = "{solid}"', LO))
+                for f in ("out.stl", "in.stl"))
+        assert a.tobytes() == b.tobytes()
+
+
+def test_the_winding_number_of_a_tetrahedron_tells_inside_from_outside():
+    corners = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    tris = corners[[[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]]
+    p = np.random.default_rng(3).uniform(-0.3, 1.1, size=(4000, 3))
+    inside = np.all(p > 0, axis=1) & (p.sum(axis=1) < 1)
+    w = winding_numbers(p, tris)
+    margin = np.minimum(p.min(axis=1), 1 - p.sum(axis=1))  # away from the faces
+    sure = np.abs(margin) > 1e-6
+    assert inside.sum() > 200
+    assert np.allclose(w[sure & inside], 1.0, atol=1e-9) and np.allclose(w[sure & ~inside], 0.0, atol=1e-9)
+
+
+def test_point_triangle_distance_is_the_least_over_the_triangle():
+    rng = np.random.default_rng(5)
+    tri = np.array([[0.1, 0.0, 0.2], [0.9, 0.3, 0.0], [0.2, 0.8, 0.5]])
+    p = rng.uniform(-1.0, 2.0, size=(200, 3))
+    d = point_triangle_distances(p, tri[None], np.zeros(len(p), dtype=int))
+    s, t = np.meshgrid(np.linspace(0, 1, 101), np.linspace(0, 1, 101))
+    bary = np.stack([s.ravel(), t.ravel()], axis=1)
+    bary = bary[bary.sum(axis=1) <= 1]
+    samples = tri[0] + bary[:, :1] * (tri[1] - tri[0]) + bary[:, 1:] * (tri[2] - tri[0])
+    sampled = np.linalg.norm(p[:, None] - samples[None], axis=2).min(axis=1)
+    assert np.all(d <= sampled + 1e-12) and np.all(sampled - d < 1e-2)
+
+
+def test_a_mesh_with_a_hole_or_a_flipped_face_is_a_case_error_naming_key_and_file(tmp_path):
+    write_stl(tmp_path / "open.stl", box_triangles(LO, HI)[1:])
+    flipped = box_triangles(LO, HI)
+    flipped[3] = flipped[3][::-1]
+    write_stl(tmp_path / "flipped.stl", flipped)
+    for name, reason in (("open.stl", "is not a closed surface: 3 edge"), ("flipped.stl", "not consistently oriented")):
+        with pytest.raises(CaseError, match=reason) as err:
+            walls_of(case_with(tmp_path, f'type = "stl"\nfile = "{name}"', LO))
+        assert err.value.key == "walls[0].file" and str(tmp_path / name) in str(err.value)
+
+
+def test_layers_outside_the_domain_are_an_error_unless_the_axis_is_periodic(tmp_path):
+    # a floor slab whose sides reach past the domain: an error, but left out along periodic x and y
+    write_stl(tmp_path / "slab.stl", box_triangles((-0.5, -0.5, -0.1), (1.2, 1.2, 0.0)))
+    wall = 'type = "stl"\nfile = "slab.stl"'
+    with pytest.raises(CaseError, match=r"reach x from -0\.49 to 1\.19 m, outside the domain") as err:
+        walls_of(case_with(tmp_path, wall, LO))
+    assert err.value.key == "walls[0]"
+    case = loads(CASE.format(wall=wall, fluid_min=[0.0, 0.0, 0.0], periodic='["x", "y"]')
+                 .replace("min = [-0.3, -0.3, -0.3]", "min = [0.0, 0.0, -0.3]")
+                 .replace("max = [0.9, 0.8, 0.7]", "max = [0.3, 0.3, 0.7]"), str(tmp_path / "case.toml"))
+    pts = walls_of(case)
+    assert len(pts) == 15 * 15 * 5  # the slab's 5 layers across the periodic 15 x 15 dp
+    assert pts[:, 0].min() == 0.5 * DP and pts[:, 0].max() < 0.3 and pts[:, 2].max() < 0.0
+
+
+def test_an_stl_wall_moves_and_cuts_the_fluid_like_a_block(tmp_path):
+    write_stl(tmp_path / "box.stl", box_triangles(LO, HI))
+    history = "velocity_history = [[0.0, 0.1, 0.0, 0.0], [1.0, 0.1, 0.0, 0.0]]"
+    stl = case_with(tmp_path, f'type = "stl"\nfile = "box.stl"\n{history}', LO)
+    block = case_with(tmp_path, f'type = "block"\nmin = {list(LO)}\nmax = {list(HI)}\n{history}', LO)
+    a, b = build(stl, derive(stl)), build(block, derive(block))
+    for field in ("x", "v", "rho", "kind", "body", "wall", "surface"):
+        assert getattr(a, field).tobytes() == getattr(b, field).tobytes(), field
+    assert a.motion == b.motion == [[[0.0, 0.1, 0.0, 0.0], [1.0, 0.1, 0.0, 0.0]]]
+
+
+def test_the_hydrostatic_stl_tank_is_the_tank_rounded_at_its_edges_and_closed_by_a_lid():
+    here = Path(__file__).parents[2] / "validation" / "cases" / "hydrostatic"
+    stl, tank = load(here / "case_stl.toml"), load(here / "case.toml")
+    dp, layers = stl.sph.dp, 3
+    a, b = wall_particles(stl, dp, layers)[0], wall_particles(tank, dp, layers)[0]
+    lo, hi = np.asarray(tank.walls[0].min), np.asarray(tank.walls[0].max)
+    distance = np.linalg.norm(np.maximum(np.maximum(lo - b, b - hi), 0.0), axis=1)
+    below = a[:, 2] < hi[2]
+    assert a[below].tobytes() == b[distance < layers * dp].tobytes()  # the tank's particles, in its order
+    assert np.all(a[~below, 2] < hi[2] + layers * dp) and (~below).sum() > 86 * 46 * 2  # the lid
