@@ -13,10 +13,12 @@ from ...metrics import CaseResult, Metric, ValidationCase
 from ...runs import figure, run, series, variant
 
 HERE = Path(__file__).parent
+#: (quick, full) case files of the tank given as an stl wall (a box mesh filled on its outside)
+STL_TANK = ("quick_stl.toml", "case_stl.toml")
 
 
-def run_case(quick: bool, device: str, work: Path) -> CaseResult:
-    case = load(HERE / ("quick.toml" if quick else "case.toml"))
+def run_case(quick: bool, device: str, work: Path, files: tuple[str, str] = ("quick.toml", "case.toml")) -> CaseResult:
+    case = load(HERE / files[0 if quick else 1])
     box = case.fluid[0]
     H, dp = box.max[2], case.sph.dp
     cx, cy = 0.5 * (box.min[0] + box.max[0]), 0.5 * (box.min[1] + box.max[1])
