@@ -170,6 +170,8 @@ class Wall:
         elif self.type == "stl":
             if not self.file:
                 raise CaseError(f"{path}.file", "required for an stl wall")
+            if self.rotation_z:
+                raise CaseError(f"{path}.rotation_z", "turns a block; an stl wall turns by rotation = [a, b, c]")
             for i, c in enumerate("xyz"):
                 if not self.axis_scale[i] > 0:
                     raise CaseError(f"{path}.axis_scale", f"{c} factor must be > 0 (got {self.axis_scale[i]})")

@@ -9,18 +9,21 @@ Filling: candidate points lie on the lattice origin + (i + 1/2) dp (origin: ``la
 else the lower corner of the first [[fluid]] box of porosity 1, the lattice that box's water
 fills), so fluid and wall keep the lattice's spacing at the surface. A point is a wall particle
 where it is on the solid side and closer than ``layers`` dp to the surface (Euclidean distance to
-the nearest triangle, the same strict test as a block's depth). The side is the generalised
-winding number (Jacobson, Kavan & Sorkine-Hornung 2013): the sum of the solid angles the triangles
-subtend at the point (Van Oosterom & Strackee 1983) over 4 pi, 1 inside a closed surface, 0
-outside; |w| > 1/2 is inside whichever way the faces are oriented. ``solid = "inside"`` fills the
-inside (a caisson, an obstacle); ``"outside"`` the outside (a tank whose inside holds the fluid;
-its edges and corners come out rounded: points farther than ``layers`` dp from the surface are
-beyond the support of every fluid particle). A box mesh whose corners lie on the lattice gives
-exactly the particles of the ``block`` of that box.
+the nearest triangle, the same strict test as a block's depth). The side is that of a signed
+distance: (p - q) . N < 0 inside, with q the point of the surface nearest to p and N the
+angle-weighted pseudo-normal of the feature q lies on (face normal; sum of an edge's two face
+normals; sum of a corner's face normals weighted by their angles there), which is exact for a
+closed, consistently oriented mesh (Baerentzen & Aanaes 2005) and costs only the point-triangle
+pairs near the surface, where a winding number would sum every triangle at every point.
+``solid = "inside"`` fills the inside (a caisson, an obstacle); ``"outside"`` the outside (a tank
+whose inside holds the fluid; its edges and corners come out rounded: points farther than
+``layers`` dp from the surface are beyond the support of every fluid particle). A box mesh whose
+corners lie on the lattice gives exactly the particles of the ``block`` of that box.
 
-The winding number needs a closed surface: after welding corners with the same coordinates (as
-meshio merges them) and dropping triangles with a repeated corner, every edge must be shared by
-exactly two faces that run it in opposite directions; else a CaseError naming the key and file.
+The test needs a closed surface: after welding corners with the same coordinates (as meshio
+merges them) and dropping triangles with a repeated corner, every edge must be shared by exactly
+two faces that run it in opposite directions; else a CaseError naming the key and file. A mesh
+whose faces all face inwards (negative enclosed volume) is turned outwards.
 
 Along a periodic axis of the domain the mesh is not wrapped: points beyond the domain's sides are
 left out, so a mesh reaching past them continues through them. Along another axis a wall particle
@@ -29,6 +32,7 @@ the layers is not removed (as in a block): keep the fluid boxes out of a solid's
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +43,6 @@ from sphdem.errors import CaseError
 
 from ..meshes import read_triangles
 
-#: (points x triangles) per chunk of the winding-number sum: about 100 MB of temporaries
-WINDING_CHUNK = 1 << 20
 #: (point, triangle) pairs per chunk of the distance evaluation
 DISTANCE_CHUNK = 1 << 20
 
@@ -58,15 +60,29 @@ def placed_triangles(wall, base_dir: Path, key: str) -> np.ndarray:
     return tris + np.asarray(wall.offset, dtype=float)
 
 
-def check_closed(tris: np.ndarray, key: str, file: str) -> None:
-    """CaseError (``key``) unless the triangles bound a closed, consistently oriented surface."""
+@dataclass
+class Surface:
+    """A closed, outward-oriented triangle mesh with the angle-weighted pseudo-normals of its
+    faces, edges and vertices (Baerentzen & Aanaes 2005), per triangle."""
+
+    tris: np.ndarray  #: (n, 3, 3) corners, faces oriented outwards
+    face: np.ndarray  #: (n, 3) unit normals (zero for a zero-area face)
+    edge: np.ndarray  #: (n, 3, 3) pseudo-normal of edge k (corner k to corner k + 1) of each triangle
+    vertex: np.ndarray  #: (n, 3, 3) pseudo-normal of corner k of each triangle
+
+
+def closed_surface(tris: np.ndarray, key: str, file: str) -> Surface:
+    """The :class:`Surface` of ``tris``; CaseError (``key``) unless they bound a closed, consistently
+    oriented surface. Triangles with a repeated corner (after welding equal coordinates) are dropped;
+    faces oriented inwards (negative enclosed volume) are turned outwards."""
     _, corner = np.unique(tris.reshape(-1, 3), axis=0, return_inverse=True)
     faces = corner.reshape(-1, 3)
-    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])]
+    kept = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
+    tris, faces = tris[kept], faces[kept]
     directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    edges, count = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
+    edges, edge_of, count = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True)
     if np.any(count != 2):
-        where = tris.reshape(-1, 3)[np.argmax(corner == edges[count != 2][0][0])]
+        where = tris.reshape(-1, 3)[np.argmax(faces.ravel() == edges[count != 2][0][0])]
         raise CaseError(key, f"{file} is not a closed surface: {int(np.sum(count == 1))} edge(s) belong to one "
                         f"face only, {int(np.sum(count > 2))} to three or more (one at ({_xyz(where)}) m); the "
                         "inside/outside test needs every edge shared by exactly two faces")
@@ -75,29 +91,37 @@ def check_closed(tris: np.ndarray, key: str, file: str) -> None:
         raise CaseError(key, f"{file}: the faces are not consistently oriented ({int(np.sum(runs > 1))} edge(s) "
                         "run the same way in both their faces); orient every face the same way (all normals "
                         "outwards)")
+    normal = _cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    edge_of = edge_of.reshape(3, -1)  # edge_of[k, t]: edge k (corner k to k + 1) of triangle t
+    if np.sum(_dot(tris[:, 0], normal)) < 0:  # six times the enclosed volume: negative if facing inwards
+        tris, faces, normal = tris[:, ::-1], faces[:, ::-1], -normal
+        edge_of = edge_of[[1, 0, 2]]  # corners (2, 1, 0): edge 0 is the old edge 1, edge 1 the old 0
+    length = np.linalg.norm(normal, axis=1)
+    face = normal / np.where(length > 0, length, 1.0)[:, None]
+    return Surface(np.ascontiguousarray(tris), face, _edge_normals(face, edge_of, len(edges)),
+                   _vertex_normals(tris, faces, face))
+
+
+def _edge_normals(face: np.ndarray, edge_of: np.ndarray, n_edges: int) -> np.ndarray:
+    """(n, 3, 3): for edge k of each triangle (index edge_of[k, t]), the sum of its two faces' normals."""
+    total = np.zeros((n_edges, 3))
+    for k in range(3):
+        np.add.at(total, edge_of[k], face)
+    return np.stack([total[edge_of[k]] for k in range(3)], axis=1)
+
+
+def _vertex_normals(tris: np.ndarray, faces: np.ndarray, face: np.ndarray) -> np.ndarray:
+    """(n, 3, 3): for corner k of each triangle, the sum of its faces' normals weighted by their angle there."""
+    total = np.zeros((int(faces.max()) + 1, 3))
+    for k in range(3):
+        u, v = tris[:, (k + 1) % 3] - tris[:, k], tris[:, (k + 2) % 3] - tris[:, k]
+        angle = np.arctan2(np.linalg.norm(_cross(u, v), axis=1), _dot(u, v))
+        np.add.at(total, faces[:, k], angle[:, None] * face)
+    return np.stack([total[faces[:, k]] for k in range(3)], axis=1)
 
 
 def _xyz(p) -> str:
     return ", ".join(f"{c:g}" for c in p)
-
-
-def winding_numbers(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    """Generalised winding number of the closed surface ``tris`` (n, 3, 3) at each of ``points``.
-
-    Each triangle (a, b, c) seen from p subtends the solid angle
-    2 atan2(a . (b x c), |a||b||c| + (a . b)|c| + (b . c)|a| + (c . a)|b|) with a, b, c taken
-    relative to p; their sum over 4 pi is +-1 inside, 0 outside.
-    """
-    out = np.empty(len(points))
-    per = max(1, WINDING_CHUNK // max(1, len(tris)))
-    for s in range(0, len(points), per):
-        rel = tris[None, :, :, :] - points[s:s + per, None, None, :]
-        a, b, c = rel[:, :, 0], rel[:, :, 1], rel[:, :, 2]
-        la, lb, lc = (np.linalg.norm(v, axis=2) for v in (a, b, c))
-        det = _dot(a, _cross(b, c))
-        den = la * lb * lc + _dot(a, b) * lc + _dot(b, c) * la + _dot(c, a) * lb
-        out[s:s + per] = np.arctan2(det, den).sum(axis=1) / (2.0 * np.pi)
-    return out
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -110,54 +134,63 @@ def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("...k,...k->...", u, v)
 
 
-def point_triangle_distances(p: np.ndarray, tris: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """Distance (m) from each point p (m, 3) to the triangle tris[tri] (tri: m indices): to the face
-    where the point's projection falls inside it (barycentric coordinates), else to the nearest
-    of its three edges."""
+def point_triangle_distances(p: np.ndarray, s: Surface, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (m) from each point p (m, 3) to the triangle s.tris[tri] (tri: m indices), and the
+    side (p - q) . N, with q the nearest point of the triangle and N the pseudo-normal of the feature
+    q lies on: the face where p's projection falls inside it (barycentric coordinates), else an
+    edge or a corner."""
+    tris = s.tris
     a, e0, e1 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
     d00, d01, d11 = _dot(e0, e0), _dot(e0, e1), _dot(e1, e1)
     det = d00 * d11 - d01 * d01
-    n = _cross(e0, e1)
     flat = det > 0.0  # not degenerate
-    unit = n / np.where(flat, np.linalg.norm(n, axis=1), 1.0)[:, None]
     w = p - a[tri]
-    s = (d11[tri] * _dot(w, e0[tri]) - d01[tri] * _dot(w, e1[tri])) / np.where(flat, det, 1.0)[tri]
-    t = (d00[tri] * _dot(w, e1[tri]) - d01[tri] * _dot(w, e0[tri])) / np.where(flat, det, 1.0)[tri]
-    within = flat[tri] & (s >= 0.0) & (t >= 0.0) & (s + t <= 1.0)
-    d = np.where(within, np.abs(_dot(w, unit[tri])), np.inf)
-    for u, v in ((0, 1), (1, 2), (2, 0)):
-        start, edge = tris[:, u], tris[:, v] - tris[:, u]
+    u = (d11[tri] * _dot(w, e0[tri]) - d01[tri] * _dot(w, e1[tri])) / np.where(flat, det, 1.0)[tri]
+    v = (d00[tri] * _dot(w, e1[tri]) - d01[tri] * _dot(w, e0[tri])) / np.where(flat, det, 1.0)[tri]
+    within = flat[tri] & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)
+    side = _dot(w, s.face[tri])
+    d = np.where(within, np.abs(side), np.inf)
+    for k in range(3):
+        start, edge = tris[:, k], tris[:, (k + 1) % 3] - tris[:, k]
         ee = _dot(edge, edge)
         rel = p - start[tri]
         along = np.clip(_dot(rel, edge[tri]) / np.where(ee > 0, ee, 1.0)[tri], 0.0, 1.0)
-        d = np.minimum(d, np.linalg.norm(rel - along[:, None] * edge[tri], axis=1))
-    return d
+        off = rel - along[:, None] * edge[tri]
+        dk = np.linalg.norm(off, axis=1)
+        normal = np.where((along <= 0.0)[:, None], s.vertex[tri, k],
+                          np.where((along >= 1.0)[:, None], s.vertex[tri, (k + 1) % 3], s.edge[tri, k]))
+        closer = dk < d
+        d, side = np.where(closer, dk, d), np.where(closer, _dot(off, normal), side)
+    return d, side
 
 
-def surface_distances(points: np.ndarray, tris: np.ndarray, reach: float) -> np.ndarray:
-    """Distance (m) from each point to the nearest triangle, inf where it is ``reach`` or farther.
+def near_surface(points: np.ndarray, s: Surface, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (m) from each point to the surface, inf where it is ``reach`` or farther, and whether
+    the point lies inside: the side of the pseudo-normal at its nearest surface point, exact for
+    a closed, consistently oriented mesh (Baerentzen & Aanaes 2005).
 
     Only the pairs whose point lies within reach of the triangle's bounding sphere and of its
     plane are evaluated (a large face's sphere holds many points far from its plane).
     """
-    dist = np.full(len(points), np.inf)
+    dist, side = np.full(len(points), np.inf), np.zeros(len(points))
     if len(points) == 0:
-        return dist
-    centre = tris.mean(axis=1)
-    radius = np.linalg.norm(tris - centre[:, None, :], axis=2).max(axis=1)
-    n = _cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    length = np.linalg.norm(n, axis=1)
-    unit = np.where(length[:, None] > 0, n / np.where(length > 0, length, 1.0)[:, None], 0.0)
+        return dist, side < 0
+    centre = s.tris.mean(axis=1)
+    radius = np.linalg.norm(s.tris - centre[:, None, :], axis=2).max(axis=1)
     near = cKDTree(points).query_ball_point(centre, radius + reach, return_sorted=False)
-    tri_of = np.repeat(np.arange(len(tris)), [len(hits) for hits in near])
+    tri_of = np.repeat(np.arange(len(s.tris)), [len(hits) for hits in near])
     point_of = np.concatenate([np.asarray(hits, dtype=np.int64) for hits in near])
-    for s in range(0, len(tri_of), DISTANCE_CHUNK):
-        pi, ti = point_of[s:s + DISTANCE_CHUNK], tri_of[s:s + DISTANCE_CHUNK]
-        close = np.abs(_dot(points[pi] - tris[ti, 0], unit[ti])) < reach
+    for start in range(0, len(tri_of), DISTANCE_CHUNK):
+        pi, ti = point_of[start:start + DISTANCE_CHUNK], tri_of[start:start + DISTANCE_CHUNK]
+        close = np.abs(_dot(points[pi] - s.tris[ti, 0], s.face[ti])) < reach
         pi, ti = pi[close], ti[close]
-        np.minimum.at(dist, pi, point_triangle_distances(points[pi], tris, ti))
+        d, sd = point_triangle_distances(points[pi], s, ti)
+        order = np.lexsort((d, pi))  # by point, then distance: each point's nearest triangle first
+        first = order[np.r_[True, pi[order][1:] != pi[order][:-1]]] if len(order) else order
+        better = first[d[first] < dist[pi[first]]]
+        dist[pi[better]], side[pi[better]] = d[better], sd[better]
     dist[dist >= reach] = np.inf
-    return dist
+    return dist, side < 0
 
 
 def lattice_between(lo, hi, origin, dp: float) -> np.ndarray:
@@ -185,7 +218,7 @@ def mesh_wall_points(case, index: int, dp: float, layers: int) -> np.ndarray:
     """Boundary particles (n, 3) of the ``stl`` wall ``case.walls[index]``, in lattice order."""
     wall, path = case.walls[index], f"walls[{index}]"
     tris = placed_triangles(wall, case.base_dir, f"{path}.file")
-    check_closed(tris, f"{path}.file", str(Path(case.base_dir) / wall.file))
+    surface = closed_surface(tris, f"{path}.file", str(Path(case.base_dir) / wall.file))
     reach = layers * dp
     lo, hi = tris.reshape(-1, 3).min(axis=0), tris.reshape(-1, 3).max(axis=0)
     if wall.solid == "outside":
@@ -196,9 +229,8 @@ def mesh_wall_points(case, index: int, dp: float, layers: int) -> np.ndarray:
     pts = lattice_between(lo, hi, lattice_origin(case, wall), dp)
     for k in periodic:
         pts = pts[(pts[:, k] >= case.domain.min[k]) & (pts[:, k] < case.domain.max[k])]
-    pts = pts[np.isfinite(surface_distances(pts, tris, reach))]
-    inside = np.abs(winding_numbers(pts, tris)) > 0.5
-    pts = pts[inside if wall.solid == "inside" else ~inside]
+    dist, inside = near_surface(pts, surface, reach)
+    pts = pts[np.isfinite(dist) & (inside if wall.solid == "inside" else ~inside)]
     if len(pts) == 0:
         raise CaseError(f"{path}.solid", f"no lattice point of spacing {dp:g} m lies {wall.solid} the mesh "
                         f"{wall.file} within {layers} layers of its surface")

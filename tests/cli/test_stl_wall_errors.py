@@ -46,9 +46,11 @@ def ascii_stl(facets) -> str:
 BAD = {
     # file: (contents, reason in the message)
     "missing.stl": (None, "STL file .*missing.stl not found"),
-    "corrupt.stl": ("solid box\nfacet normal 0 0 0\nouter loop\nvertex a b c\n", "corrupt.stl is not a readable STL file"),
+    "corrupt.stl": ("solid box\nfacet normal 0 0 0\nouter loop\nvertex a b c\n",
+                    "corrupt.stl is not a readable STL file"),
     "open.stl": (ascii_stl(FACETS[:-1]), "open.stl is not a closed surface: 3 edge"),
-    "flipped.stl": (ascii_stl(FACETS[:-1] + [FACETS[-1][::-1]]), "flipped.stl: the faces are not consistently oriented"),
+    "flipped.stl": (ascii_stl(FACETS[:-1] + [FACETS[-1][::-1]]),
+                    "flipped.stl: the faces are not consistently oriented"),
 }
 
 

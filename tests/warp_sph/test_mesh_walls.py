@@ -5,9 +5,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull, cKDTree
 
 from sphdem.adapters.warp_sph.geometry import block_points, build, tank_points, wall_particles
-from sphdem.adapters.warp_sph.mesh_walls import point_triangle_distances, winding_numbers
+from sphdem.adapters.warp_sph.mesh_walls import closed_surface, near_surface, point_triangle_distances
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.case import load, loads
 from sphdem.errors import CaseError
@@ -44,7 +45,8 @@ def box_triangles(lo, hi, facets=FACETS) -> np.ndarray:
 def write_stl(path, tris) -> None:
     lines = ["solid s"]
     for t in tris:
-        lines += ["facet normal 0 0 0", "outer loop"] + [f"vertex {float(v[0])!r} {float(v[1])!r} {float(v[2])!r}" for v in t]
+        lines += ["facet normal 0 0 0", "outer loop"]
+        lines += [f"vertex {float(v[0])!r} {float(v[1])!r} {float(v[2])!r}" for v in t]
         lines += ["endloop", "endfacet"]
     path.write_text("\n".join(lines + ["endsolid s"]) + "\n")
 
@@ -112,29 +114,66 @@ def test_inward_normals_give_the_same_particles(tmp_path):
         assert a.tobytes() == b.tobytes()
 
 
-def test_the_winding_number_of_a_tetrahedron_tells_inside_from_outside():
-    corners = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    tris = corners[[[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]]
+TETRA = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])[
+    [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]]
+
+
+def test_the_side_and_distance_of_points_around_a_tetrahedron_either_way_round():
     p = np.random.default_rng(3).uniform(-0.3, 1.1, size=(4000, 3))
     inside = np.all(p > 0, axis=1) & (p.sum(axis=1) < 1)
-    w = winding_numbers(p, tris)
-    margin = np.minimum(p.min(axis=1), 1 - p.sum(axis=1))  # away from the faces
-    sure = np.abs(margin) > 1e-6
-    assert inside.sum() > 200
-    assert np.allclose(w[sure & inside], 1.0, atol=1e-9) and np.allclose(w[sure & ~inside], 0.0, atol=1e-9)
+    # inside, the nearest face is the nearest plane; outside, sampled below (it may be an edge or a corner)
+    planes = np.minimum(p.min(axis=1), (1 - p.sum(axis=1)) / np.sqrt(3))
+    for tris in (TETRA, TETRA[:, ::-1]):  # faces outwards, and all inwards
+        dist, found = near_surface(p, closed_surface(tris, "k", "tetra"), 10.0)
+        assert inside.sum() > 200 and np.array_equal(found, inside)
+        assert np.allclose(dist[inside], planes[inside], rtol=0, atol=1e-12)
+    sampled = sampled_distances(p[~inside], TETRA)
+    assert np.all(dist[~inside] <= sampled + 1e-12) and np.all(sampled - dist[~inside] < 1e-2)
+
+
+def sampled_distances(p, tris, n=101):
+    s, t = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    bary = np.stack([s.ravel(), t.ravel()], axis=1)
+    bary = bary[bary.sum(axis=1) <= 1]
+    samples = np.concatenate([tri[0] + bary[:, :1] * (tri[1] - tri[0]) + bary[:, 1:] * (tri[2] - tri[0])
+                              for tri in tris])
+    return cKDTree(samples).query(p)[0]
 
 
 def test_point_triangle_distance_is_the_least_over_the_triangle():
-    rng = np.random.default_rng(5)
-    tri = np.array([[0.1, 0.0, 0.2], [0.9, 0.3, 0.0], [0.2, 0.8, 0.5]])
-    p = rng.uniform(-1.0, 2.0, size=(200, 3))
-    d = point_triangle_distances(p, tri[None], np.zeros(len(p), dtype=int))
-    s, t = np.meshgrid(np.linspace(0, 1, 101), np.linspace(0, 1, 101))
-    bary = np.stack([s.ravel(), t.ravel()], axis=1)
-    bary = bary[bary.sum(axis=1) <= 1]
-    samples = tri[0] + bary[:, :1] * (tri[1] - tri[0]) + bary[:, 1:] * (tri[2] - tri[0])
-    sampled = np.linalg.norm(p[:, None] - samples[None], axis=2).min(axis=1)
+    p = np.random.default_rng(5).uniform(-1.0, 2.0, size=(400, 3))
+    surface = closed_surface(TETRA, "k", "tetra")
+    d, _ = point_triangle_distances(p, surface, np.full(len(p), 3))
+    sampled = sampled_distances(p, TETRA[3:])
     assert np.all(d <= sampled + 1e-12) and np.all(sampled - d < 1e-2)
+
+
+def test_a_faceted_sphere_is_filled_inside_or_outside_its_surface(tmp_path):
+    # the hull of points on a sphere of radius 0.2 about (0.3, 0.3, 0.3): its facets lie between
+    # the sphere and sag inside it
+    v = np.random.default_rng(7).normal(size=(2000, 3))
+    v = 0.2 * v / np.linalg.norm(v, axis=1)[:, None]
+    hull = ConvexHull(v)
+    tris = v[hull.simplices] + 0.3
+    sag = 0.2 + hull.equations[:, 3].max()  # the radius less the nearest facet plane's distance
+    assert 0.0005 < sag < 0.01
+    write_stl(tmp_path / "ball.stl", tris)  # as the hull orders them: some faces in, some out
+    with pytest.raises(CaseError, match="not consistently oriented"):
+        walls_of(case_with(tmp_path, 'type = "stl"\nfile = "ball.stl"', LO))
+    normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    outwards = np.einsum("ij,ij->i", normals, tris.mean(axis=1) - 0.3) > 0
+    write_stl(tmp_path / "ball.stl", np.where(outwards[:, None, None], tris, tris[:, ::-1]))
+    index = np.stack(np.meshgrid(*[np.arange(-30, 30)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    lattice = np.asarray(LO) + (index + 0.5) * DP
+    r = np.linalg.norm(lattice - 0.3, axis=1)
+    for solid in ("inside", "outside"):
+        pts = walls_of(case_with(tmp_path, f'type = "stl"\nfile = "ball.stl"\nsolid = "{solid}"', LO))
+        depth = (0.2 - r) if solid == "inside" else (r - 0.2)
+        sure = lattice[(depth > sag) & (depth < LAYERS * DP - sag)]
+        kept = lattice[(depth > -sag) & (depth < LAYERS * DP + sag)]
+        assert len(pts) > 2500 and len(sure) > 0.8 * len(pts)
+        assert np.isin(sure.view("V24").ravel(), pts.view("V24").ravel()).all()
+        assert np.isin(pts.view("V24").ravel(), kept.view("V24").ravel()).all()
 
 
 def test_a_mesh_with_a_hole_or_a_flipped_face_is_a_case_error_naming_key_and_file(tmp_path):
@@ -184,3 +223,15 @@ def test_the_hydrostatic_stl_tank_is_the_tank_rounded_at_its_edges_and_closed_by
     below = a[:, 2] < hi[2]
     assert a[below].tobytes() == b[distance < layers * dp].tobytes()  # the tank's particles, in its order
     assert np.all(a[~below, 2] < hi[2] + layers * dp) and (~below).sum() > 86 * 46 * 2  # the lid
+
+
+def test_an_stl_wall_needs_a_file_and_turns_by_rotation_only(tmp_path):
+    with pytest.raises(CaseError, match="required for an stl wall") as err:
+        case_with(tmp_path, 'type = "stl"')
+    assert err.value.key == "walls[0].file"
+    with pytest.raises(CaseError, match="turns by rotation") as err:
+        case_with(tmp_path, 'type = "stl"\nfile = "box.stl"\nrotation_z = 0.5')
+    assert err.value.key == "walls[0].rotation_z"
+    with pytest.raises(CaseError, match="y factor must be > 0") as err:
+        case_with(tmp_path, 'type = "stl"\nfile = "box.stl"\naxis_scale = [1.0, 0.0, 1.0]')
+    assert err.value.key == "walls[0].axis_scale"
