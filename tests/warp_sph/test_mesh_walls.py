@@ -235,3 +235,23 @@ def test_an_stl_wall_needs_a_file_and_turns_by_rotation_only(tmp_path):
     with pytest.raises(CaseError, match="y factor must be > 0") as err:
         case_with(tmp_path, 'type = "stl"\nfile = "box.stl"\naxis_scale = [1.0, 0.0, 1.0]')
     assert err.value.key == "walls[0].axis_scale"
+
+
+def l_prism(height=0.2) -> np.ndarray:
+    """The L-shaped prism [0, 0.4] x [0, 0.2] u [0, 0.2] x [0, 0.4], z in [0, height], faces outwards."""
+    ring = np.array([(0.0, 0.0), (0.4, 0.0), (0.4, 0.2), (0.2, 0.2), (0.2, 0.4), (0.0, 0.4)])  # anticlockwise
+    bottom, top = np.c_[ring, np.zeros(6)], np.c_[ring, np.full(6, height)]
+    fan = [(3, 4, 5), (3, 5, 0), (3, 0, 1), (3, 1, 2)]  # star-shaped about the reflex corner 3
+    tris = [top[list(f)] for f in fan] + [bottom[list(f[::-1])] for f in fan]
+    for i in range(6):
+        j = (i + 1) % 6
+        tris += [np.array([bottom[i], bottom[j], top[j]]), np.array([bottom[i], top[j], top[i]])]
+    return np.array(tris)
+
+
+def test_the_side_of_points_around_a_concave_prism():
+    p = np.random.default_rng(11).uniform(-0.1, 0.5, size=(6000, 3))
+    in_l = ((p[:, 0] > 0) & (p[:, 1] > 0) & (p[:, 2] > 0) & (p[:, 2] < 0.2)
+            & (((p[:, 0] < 0.4) & (p[:, 1] < 0.2)) | ((p[:, 0] < 0.2) & (p[:, 1] < 0.4))))
+    dist, inside = near_surface(p, closed_surface(l_prism(), "k", "l"), 10.0)
+    assert in_l.sum() > 500 and np.array_equal(inside, in_l) and np.all(np.isfinite(dist))
