@@ -5,7 +5,9 @@ algorithms. Rows are in id order; ids are ``row + 1`` (LIGGGHTS convention).
 """
 from __future__ import annotations
 
+import itertools
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,7 +91,11 @@ PACKED_STALL_TRIES = 100 * 1024
 
 
 def packed_target(s: DemSpheres) -> int:
-    """Spheres a packed group asks for: ``count``, else ``volume_fraction`` of the region."""
+    """Spheres a packed group asks for: ``count``, else ``volume_fraction`` of the region; a dense
+    group's expected count (its porosity over its mean sphere volume)."""
+    if s.arrangement == "dense":
+        from .packing import expected_count
+        return expected_count(s)
     volume = float(np.prod(np.array(s.max) - np.array(s.min)))
     v1 = 4.0 / 3.0 * math.pi * s.radius**3
     return s.count or int(s.volume_fraction * volume / v1)
@@ -177,6 +183,25 @@ def _gave_up(s: DemSpheres, n: int, target: int, tries: int, stalled: int) -> st
             f"about {n} at a solid fraction of {fraction:.3g}; lower count/volume_fraction or enlarge the region")
 
 
+#: dense groups made in this process, by the repr of their section: (centres, radii); the run builds
+#: its particles more than once (engine, coupler), the packing is made once
+_DENSE_MADE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def dense_positions(s: DemSpheres, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (n, 3) and radii (n,) of a dense group (adapters/packing.py, always on the CPU so
+    that a seed gives the same packing on every device); its report goes to the run log."""
+    made = _DENSE_MADE.get(repr(s))
+    if made is None:
+        from .packing import dense_packing
+        t0 = time.perf_counter()
+        res, rep = dense_packing(s, path)
+        print(f"{path} dense packing: {rep['text']}; {res.iterations} iterations, largest overlap "
+              f"{max(res.worst, 0.0):.2g} of a radius, {time.perf_counter() - t0:.1f} s", flush=True)
+        made = _DENSE_MADE.setdefault(repr(s), (res.x, res.r))
+    return made[0].copy(), made[1].copy()
+
+
 def rotation_matrix(axis, angle: float) -> np.ndarray:
     """Rotation by ``angle`` (rad) about ``axis`` (Rodrigues)."""
     a = np.asarray(axis, dtype=float)
@@ -210,9 +235,14 @@ def check_placement(spec: Dem, box, path: str = "dem") -> None:
             inside = int(np.prod([np.count_nonzero((a >= lo[k]) & (a <= hi[k])) for k, a in enumerate(axes)]))
             ends = [(a.min(), a.max()) if len(a) else (lo[k], lo[k]) for k, a in enumerate(axes)]
             what = f"{total - inside} of {total} sphere centres lie"
-        else:
+        elif s.arrangement == "packed":
             ends = [(s.min[k] + s.radius, s.max[k] - s.radius) for k in range(3)]
             what = "the region the packed spheres' centres are drawn from reaches"
+        else:
+            from .packing import diameter_bounds
+            r_small = 0.5 * diameter_bounds(s)[0]
+            ends = [(s.min[k] + r_small, s.max[k] - r_small) for k in range(3)]
+            what = "the region the dense spheres' centres lie in reaches"
         _refuse_outside(f"{path}.spheres[{i}]", what, ends, lo, hi, sides=True)
     templates = {t.name: t for t in spec.templates}
     for i, b in enumerate(spec.bodies):
@@ -259,10 +289,14 @@ def build_particles(spec: Dem, engine: str, path: str = "dem", domain=None) -> D
             rows[k].append(val)
 
     for i, s in enumerate(spec.spheres):
-        pts = lattice_positions(s) if s.arrangement == "lattice" else packed_positions(s, f"{path}.spheres[{i}]")
+        if s.arrangement == "dense":
+            pts, radii = dense_positions(s, f"{path}.spheres[{i}]")
+        else:
+            pts = lattice_positions(s) if s.arrangement == "lattice" else packed_positions(s, f"{path}.spheres[{i}]")
+            radii = itertools.repeat(s.radius)
         g = group_id(s.group)
-        for p in pts:
-            add(p, s.velocity, s.angular_velocity, s.radius, mat_index[s.material], g, -1)
+        for p, r in zip(pts, radii):
+            add(p, s.velocity, s.angular_velocity, r, mat_index[s.material], g, -1)
 
     for i, b in enumerate(spec.bodies):
         t = templates[b.template]

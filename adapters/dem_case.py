@@ -50,12 +50,20 @@ class DemMaterial:
 
 @dataclass(frozen=True, kw_only=True)
 class DemSpheres:
-    """A group of loose spheres on a lattice or packed at random in a box region."""
+    """A group of loose spheres on a lattice or packed at random in a box region.
+
+    ``dense`` packs the region at a requested porosity (docs/dem-model.md, "Dense random
+    packing"): as many spheres as the porosity asks, drawn from a size distribution defined by
+    mass (D50 = 2 radius the mass-median diameter), relaxed from a random start until no two
+    overlap and all lie within the region.
+    """
 
     group: str = key("spheres", doc="body group name (coupling model and output are chosen per group)")
     material: str = key(doc="name of a [[dem.materials]] entry")
-    radius: float = key(doc="sphere radius", unit="m", check=positive)
-    arrangement: Literal["lattice", "packed"] = key("lattice", doc="simple cubic lattice, or random packing")
+    radius: float = key(doc="sphere radius; dense: D50 / 2, the mass-median radius", unit="m", check=positive)
+    arrangement: Literal["lattice", "packed", "dense"] = key(
+        "lattice", doc="simple cubic lattice, random insertion (packed, up to solid fraction 0.38), or a "
+        "dense random packing at a porosity (dense)")
     min: Vec3 = key(doc="region lower corner", unit="m")
     max: Vec3 = key(doc="region upper corner", unit="m")
     spacing: float = key(0.0, doc="lattice: centre spacing; 0 = one diameter", unit="m", check=non_negative)
@@ -64,7 +72,15 @@ class DemSpheres:
                                  check=in_range(0.0, 0.6, lo_open=True))
     velocity: Vec3 = key((0.0, 0.0, 0.0), doc="initial velocity", unit="m/s")
     angular_velocity: Vec3 = key((0.0, 0.0, 0.0), doc="initial angular velocity", unit="rad/s")
-    seed: int = key(12347, doc="packed: random seed", check=positive)
+    seed: int = key(12347, doc="packed, dense: random seed", check=positive)
+    porosity: float = key(0.4, doc="dense: void fraction of the region, 1 - (sphere volume) / (region volume), "
+                          "the spheres lying within the region", check=in_range(0.0, 1.0, lo_open=True, hi_open=True))
+    size_distribution: Literal["single", "uniform", "lognormal"] = key(
+        "single", doc="dense: diameters by mass: single = all D50; uniform = uniform between D50 (1 - size_spread) "
+        "and D50 (1 + size_spread); lognormal = ln D normal about ln D50 with standard deviation size_spread, "
+        "cut at 2 size_spread either side")
+    size_spread: float = key(0.0, doc="dense: the width of size_distribution (uniform: half-width over D50, below 1; "
+                             "lognormal: standard deviation of ln D)", check=non_negative)
 
     def validate(self, path):
         for i, c in enumerate("xyz"):
@@ -72,6 +88,17 @@ class DemSpheres:
                 raise CaseError(f"{path}.max", f"{c} = {self.max[i]} must exceed min {c} = {self.min[i]}")
         if self.arrangement == "lattice" and 0 < self.spacing < 2 * self.radius:
             raise CaseError(f"{path}.spacing", f"{self.spacing} m overlaps spheres of radius {self.radius} m")
+        if self.arrangement == "dense":
+            self._validate_sizes(path)
+
+    def _validate_sizes(self, path):
+        if self.size_distribution == "single" and self.size_spread:
+            raise CaseError(f"{path}.size_spread", "a single size has no spread (choose size_distribution = "
+                            "\"uniform\" or \"lognormal\", or leave size_spread out)")
+        if self.size_distribution != "single" and not self.size_spread > 0:
+            raise CaseError(f"{path}.size_spread", f"a {self.size_distribution} distribution needs size_spread > 0")
+        if self.size_distribution == "uniform" and self.size_spread >= 1:
+            raise CaseError(f"{path}.size_spread", f"{self.size_spread:g} >= 1 makes diameters down to zero or below")
 
 
 @dataclass(frozen=True, kw_only=True)
