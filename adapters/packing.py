@@ -113,11 +113,14 @@ class Relaxed:
     worst: float
 
 
-def verlet_list(x: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """Full CSR list (start (n + 1,), partner) of the pairs closer than ``reach``, partners ascending."""
+def verlet_list(x: np.ndarray, reach: np.ndarray, skin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Full CSR list (start (n + 1,), partner) of the pairs closer than reach_i + reach_j + skin,
+    partners ascending."""
     from scipy.spatial import cKDTree
 
-    pairs = cKDTree(x).query_pairs(reach, output_type="ndarray")
+    pairs = cKDTree(x).query_pairs(2.0 * float(reach.max()) + skin, output_type="ndarray")
+    near = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1) < reach[pairs[:, 0]] + reach[pairs[:, 1]] + skin
+    pairs = pairs[near]
     i = np.concatenate([pairs[:, 0], pairs[:, 1]])
     j = np.concatenate([pairs[:, 1], pairs[:, 0]])
     order = np.lexsort((j, i))
@@ -158,7 +161,7 @@ def relax(x: np.ndarray, r: np.ndarray, lo, hi, device: str = "cpu") -> Relaxed:
         for it in range(MAX_ITERATIONS + 1):
             if listed is None or float(moved.numpy().max()) > 0.5 * skin:
                 listed = wp.clone(wx)
-                start, partner = (wp.array(a, dtype=wp.int32) for a in verlet_list(listed.numpy(), 2.0 * grow * float(r.max()) + skin))
+                start, partner = (wp.array(a, dtype=wp.int32) for a in verlet_list(listed.numpy(), grow * r, skin))
             wp.launch(kp.overlap_pushes, n, inputs=[start, partner, wx, wr, wp.float64(grow), *box, v, f, worst, power])
             w = float(worst.numpy().max())
             if w <= OVERLAP_TOLERANCE or it == MAX_ITERATIONS:

@@ -37,7 +37,8 @@ def contacts(x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def core_porosity(x: np.ndarray, r: np.ndarray, lo, hi, margin: float) -> float | None:
-    """Void fraction of the grid points in [lo + margin, hi - margin] (None where that box is empty)."""
+    """Void fraction of the grid points in [lo + margin, hi - margin] (None where that box is empty);
+    the spheres overlapping nowhere, a point lies in at most one."""
     from scipy.spatial import cKDTree
 
     a, b = np.asarray(lo) + margin, np.asarray(hi) - margin
@@ -46,14 +47,8 @@ def core_porosity(x: np.ndarray, r: np.ndarray, lo, hi, margin: float) -> float 
     step = (float(np.prod(b - a)) / CORE_POINTS) ** (1.0 / 3.0)
     axes = [a[k] + step * (np.arange(max(1, int((b[k] - a[k]) / step))) + 0.5) for k in range(3)]
     pts = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
-    k = int(min(len(r), 8 * math.ceil((r.max() / r.min()) ** 3)))
-    dist, j = cKDTree(x).query(pts, k=k, distance_upper_bound=float(r.max()))
-    dist, j = dist.reshape(len(pts), k), j.reshape(len(pts), k)
-    inside = np.zeros(len(pts), dtype=bool)
-    found = np.isfinite(dist)
-    rows, cols = np.nonzero(found)
-    inside[rows[dist[rows, cols] < r[j[rows, cols]]]] = True
-    return float(1.0 - inside.mean())
+    inside = cKDTree(pts).query_ball_point(x, r, return_length=True)
+    return float(1.0 - np.sum(inside) / len(pts))
 
 
 def packing_report(x: np.ndarray, r: np.ndarray, lo, hi, d50: float) -> dict:
