@@ -16,7 +16,7 @@ RUNS = [(0.45, {}), (0.40, {}), (0.38, {"size_distribution": "uniform", "size_sp
 
 
 def main(side: float) -> None:
-    dense_packing(DemSpheres(material="m", radius=0.5, arrangement="dense", min=(0, 0, 0), max=(4, 4, 4),
+    dense_packing(DemSpheres(material="m", radius=0.5, arrangement="dense", min=(0, 0, 0), max=(8, 8, 8),
                              porosity=0.5), "warm-up")  # the kernels' compile (or cache load) is not timed
     for porosity, sizes in RUNS:
         s = DemSpheres(material="m", radius=0.5, arrangement="dense", min=(0, 0, 0), max=(side, side, side),
