@@ -6,9 +6,10 @@
    (:func:`draw_diameters`).
 2. Positions: uniform at random in the region (seeded), overlapping freely.
 3. Collective rearrangement: FIRE minimisation (Bitzek et al., Phys. Rev. Lett. 97, 170201, 2006)
-   of a soft-sphere energy, the spheres' radii grown by ``INFLATION`` and the region's six faces
-   acting as walls (kernels_packing.py), until the largest overlap at the true radii, of any
-   pair or of a sphere with a face, is at most ``OVERLAP_TOLERANCE`` of the smaller radius. As in
+   of a soft-sphere energy, the spheres' radii grown by each of ``INFLATIONS`` in turn and the
+   region's six faces acting as walls (kernels_packing.py), until, at the last growth, the largest
+   overlap at the true radii, of any pair or of a sphere with a face, is at most
+   ``OVERLAP_TOLERANCE`` of the smaller radius. As in
    O'Hern et al. (Phys. Rev. E 68, 011306, 2003), a random start relaxes to a random packing
    whenever the solid fraction is below jamming (about 0.64 for equal spheres in bulk).
 
@@ -30,12 +31,17 @@ from sphdem.errors import CaseError
 from . import kernels_packing as kp
 from .packing_report import packing_report
 
-#: radii are relaxed grown by this fraction, so that the true spheres come apart in fewer iterations
-INFLATION = 1.0e-3
+#: the radii are relaxed grown by these fractions in turn (force-biased style: a packing jammed at a
+#: grown size relaxes quickly, and each smaller growth lets it rearrange further); the true spheres
+#: part sooner than at their own size
+INFLATIONS = (5.0e-3, 2.0e-3, 1.0e-3)
+#: a growth gives way to the next once the true overlaps are within tolerance, or once the largest
+#: of them has not fallen below STALL_DROP of its lowest value for STALL iterations
+STALL, STALL_DROP = 300, 0.99
 #: the relaxation ends once no overlap exceeds this fraction of the smaller radius of the two
 OVERLAP_TOLERANCE = 1.0e-4
 #: relaxation iterations before the packing gives up (a porosity below what the region can hold)
-MAX_ITERATIONS = 20_000
+MAX_ITERATIONS = 10_000
 #: lognormal: the distribution is cut at this many standard deviations of ln D either side of D50
 LOGNORMAL_CUT = 2.0
 #: FIRE's constants (Bitzek et al. 2006): delay, dt growth, dt cut, start mixing, mixing decay;
@@ -151,21 +157,28 @@ def relax(x: np.ndarray, r: np.ndarray, lo, hi, device: str = "cpu") -> Relaxed:
     contact and is built again once a sphere has moved half that far."""
     n = len(r)
     skin = SKIN * float(r.max())
-    grow = 1.0 + INFLATION
     with wp.ScopedDevice(device):
         wx, wr = wp.array(x, dtype=wp.vec3d), wp.array(r, dtype=wp.float64)
         v, f, power = (wp.zeros(n, dtype=wp.vec3d) for _ in range(3))
         worst, moved = wp.zeros(n, dtype=wp.float64), wp.zeros(n, dtype=wp.float64)
         box = (wp.vec3d(*map(float, lo)), wp.vec3d(*map(float, hi)))
         fire, listed = Fire(), None
+        stage, best, best_it = 0, math.inf, 0
         for it in range(MAX_ITERATIONS + 1):
+            grow = 1.0 + INFLATIONS[stage]
             if listed is None or float(moved.numpy().max()) > 0.5 * skin:
                 listed = wp.clone(wx)
-                start, partner = (wp.array(a, dtype=wp.int32) for a in verlet_list(listed.numpy(), grow * r, skin))
+                reach = (1.0 + INFLATIONS[0]) * r
+                start, partner = (wp.array(a, dtype=wp.int32) for a in verlet_list(listed.numpy(), reach, skin))
             wp.launch(kp.overlap_pushes, n, inputs=[start, partner, wx, wr, wp.float64(grow), *box, v, f, worst, power])
             w = float(worst.numpy().max())
-            if w <= OVERLAP_TOLERANCE or it == MAX_ITERATIONS:
+            last = stage + 1 == len(INFLATIONS)
+            if (w <= OVERLAP_TOLERANCE and last) or it == MAX_ITERATIONS:
                 return Relaxed(wx.numpy().copy(), r, it, w)
+            if w < STALL_DROP * best:
+                best, best_it = w, it
+            if not last and (w <= OVERLAP_TOLERANCE or it - best_it > STALL):
+                stage, best, best_it, fire = stage + 1, math.inf, it, Fire()
             keep, mix = fire.update(*(float(c) for c in power.numpy().sum(axis=0)))
             wp.launch(kp.fire_move, n, inputs=[wx, listed, v, f, wp.float64(keep), wp.float64(mix),
                                                wp.float64(fire.dt), moved])
