@@ -189,13 +189,13 @@ _DENSE_MADE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def dense_positions(s: DemSpheres, path: str) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (n, 3) and radii (n,) of a dense group (adapters/packing.py, always on the CPU so
-    that a seed gives the same packing on every device); its report goes to the run log."""
+    """Centres (n, 3) and radii (n,) of a dense group (adapters/packing.py, on the CPU whatever the
+    run's device, so that a seed gives the same packing everywhere); its report goes to the run log."""
     made = _DENSE_MADE.get(repr(s))
     if made is None:
-        from .packing import dense_packing
+        from .packing import dense_packing, packing_device
         t0 = time.perf_counter()
-        res, rep = dense_packing(s, path)
+        res, rep = dense_packing(s, path, packing_device())
         print(f"{path} dense packing: {rep['text']}; {res.iterations} iterations, largest overlap "
               f"{max(res.worst, 0.0):.2g} of a radius, {time.perf_counter() - t0:.1f} s", flush=True)
         made = _DENSE_MADE.setdefault(repr(s), (res.x, res.r))

@@ -192,6 +192,13 @@ def spatial_order(x: np.ndarray, cell: float) -> np.ndarray:
     return np.argsort((c[:, 2] * dims[1] + c[:, 1]) * dims[0] + c[:, 0], kind="stable")
 
 
+def packing_device() -> str:
+    """The CPU, where Warp can compile for it (so that a seed gives the same packing on every
+    machine), else Warp's preferred device (a GPU machine without a CPU compiler)."""
+    wp.init()
+    return "cpu" if wp.is_cpu_available() else str(wp.get_preferred_device())
+
+
 def dense_packing(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
     """Centres and radii of a dense group (rows in spatial order) and its :func:`packing_report`;
     CaseError naming ``path``'s keys where the region cannot hold the porosity."""

@@ -154,3 +154,10 @@ def test_other_arrangements_unchanged_by_new_keys():
     s = DemSpheres(material="rock", radius=0.1, arrangement="packed", min=(0, 0, 0), max=(1, 1, 1), count=50)
     from sphdem.adapters.dem_build import packed_positions
     assert np.array_equal(packed_positions(s, "p"), packed_positions(dataclasses.replace(s, porosity=0.3), "p"))
+
+
+def test_dense_region_outside_the_dem_box_is_refused_before_packing():
+    case = loads(BASE.format(side=1, extra="").replace("domain_max = [2, 2, 2]", "domain_max = [0.5, 2, 2]"), "b.toml")
+    with pytest.raises(CaseError) as e:
+        build_particles(case.dem, "warp_dem")
+    assert e.value.key == "dem.spheres[0].max" and "dense spheres' centres" in str(e.value)
