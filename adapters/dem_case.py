@@ -75,6 +75,10 @@ class DemSpheres:
     seed: int = key(12347, doc="packed, dense: random seed", check=positive)
     porosity: float = key(0.4, doc="dense: void fraction of the region, 1 - (sphere volume) / (region volume), "
                           "the spheres lying within the region", check=in_range(0.0, 1.0, lo_open=True, hi_open=True))
+    porosity_in: Literal["region", "core"] = key(
+        "region", doc="dense: where porosity holds: the whole region (its faces acting as walls, the layers along "
+        "them looser), or its core, the region less 2 D50 along every face (the bulk of the bed; up to 4 packings "
+        "find the count, the core within 0.003 of porosity where they can)")
     size_distribution: Literal["single", "uniform", "lognormal"] = key(
         "single", doc="dense: diameters by mass: single = all D50; uniform = uniform between D50 (1 - size_spread) "
         "and D50 (1 + size_spread); lognormal = ln D normal about ln D50 with standard deviation size_spread, "

@@ -20,6 +20,7 @@ fabric's isotropy (packing_report.py).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -42,6 +43,10 @@ STALL, STALL_DROP = 300, 0.99
 OVERLAP_TOLERANCE = 1.0e-4
 #: relaxation iterations before the packing gives up (a porosity below what the region can hold)
 MAX_ITERATIONS = 10_000
+#: porosity_in = "core": packings made at most, the miss of the core's porosity that ends them, and
+#: the first packing's region porosity above the core's asked, per unit volume fraction of the layers
+#: along the faces (two D50 thick; loose on purpose, later packings correct it)
+CORE_TRIES, CORE_MISS, CORE_START = 4, 0.003, 0.15
 #: lognormal: the distribution is cut at this many standard deviations of ln D either side of D50
 LOGNORMAL_CUT = 2.0
 #: FIRE's constants (Bitzek et al. 2006): delay, dt growth, dt cut, start mixing, mixing decay;
@@ -201,7 +206,39 @@ def packing_device() -> str:
 
 def dense_packing(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
     """Centres and radii of a dense group (rows in spatial order) and its :func:`packing_report`;
-    CaseError naming ``path``'s keys where the region cannot hold the porosity."""
+    CaseError naming ``path``'s keys where the region cannot hold the porosity.
+
+    ``porosity_in = "core"``: packings of the whole region in turn, the first at a region porosity
+    CORE_START x (the faces' layers' volume fraction) above ``porosity``, each next one at the last
+    one's plus the miss of its core porosity (the looser layers along the faces keep about the same
+    excess of void; one the region cannot hold goes back halfway), until the core's porosity is
+    within CORE_MISS of ``porosity``; after CORE_TRIES packings the one whose core came nearest.
+    """
+    if s.porosity_in == "region":
+        return pack_region(s, path, device)
+    lo, hi = np.array(s.min, dtype=float), np.array(s.max, dtype=float)
+    if np.any(hi - lo <= 8.0 * s.radius):
+        raise CaseError(f"{path}.porosity_in", "the region is no wider than 4 D50 on some axis: it has no core")
+    shell = 1.0 - float(np.prod(hi - lo - 8.0 * s.radius) / np.prod(hi - lo))
+    region, made = s.porosity + CORE_START * shell, []
+    for _ in range(CORE_TRIES):
+        try:
+            res, rep = pack_region(dataclasses.replace(s, porosity=region), path, device)
+        except CaseError as e:
+            if not made:
+                raise CaseError(e.key, f"core porosity {s.porosity:g}: {e.reason}") from None
+            region = 0.5 * (region + made[-1][3])  # too dense: back halfway to the last packing made
+            continue
+        miss = s.porosity - rep["core_porosity"]
+        made.append((abs(miss), res, rep, region))
+        if abs(miss) <= CORE_MISS or not 0.0 < region + miss < 1.0:
+            break
+        region += miss
+    return min(made, key=lambda m: m[0])[1:3]
+
+
+def pack_region(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
+    """:func:`dense_packing` at ``s.porosity`` over the whole region."""
     lo, hi = np.array(s.min, dtype=float), np.array(s.max, dtype=float)
     a, b = diameter_bounds(s)
     if np.any(hi - lo < b):

@@ -161,3 +161,17 @@ def test_dense_region_outside_the_dem_box_is_refused_before_packing():
     with pytest.raises(CaseError) as e:
         build_particles(case.dem, "warp_dem")
     assert e.value.key == "dem.spheres[0].max" and "dense spheres' centres" in str(e.value)
+
+
+def test_porosity_in_the_core():
+    """porosity_in = "core": the region less two D50 along every face holds the porosity asked; the
+    whole region, its faces' looser layers included, is looser."""
+    s = group(12.0, 0.40, porosity_in="core")
+    res, rep = dense_packing(s, "p")
+    print(f"\ncore target 0.40: {rep['text']}")
+    core = point_porosity(res.x, res.r, np.full(3, 2.0), np.full(3, 10.0))
+    assert abs(core - 0.40) < 0.01
+    assert rep["porosity"] > 0.42
+    with pytest.raises(CaseError) as e:
+        dense_packing(group(4.0, 0.45, porosity_in="core"), "p")
+    assert e.value.key == "p.porosity_in"
