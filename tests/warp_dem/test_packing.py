@@ -59,9 +59,11 @@ def test_porosity_at_two_targets(porosity, side, sizes):
     s = group(side, porosity, **sizes)
     res, rep = dense_packing(s, "dem.spheres[0]")
     lo, hi = np.zeros(3), np.full(3, side)
-    print(f"\ntarget {porosity}: {rep['text']}; {res.iterations} iterations")
+    measured = point_porosity(res.x, res.r, lo, hi)
+    print(f"\ntarget {porosity}: {rep['text']}; {res.iterations} iterations; porosity from random points "
+          f"{measured:.4f}")
     assert largest_overlap(res.x, res.r, lo, hi) <= OVERLAP_TOLERANCE
-    assert abs(point_porosity(res.x, res.r, lo, hi) - porosity) < 0.01
+    assert abs(measured - porosity) < 0.01
     assert abs(rep["porosity"] - porosity) < 0.01
     assert 3.0 < rep["coordination"] < 8.0
     assert rep["anisotropy"] < 0.05  # isotropic contact normals (sampling noise of a few thousand contacts)
