@@ -111,6 +111,25 @@ def wrap_or_skip(c: int, n: int, periodic: int):
 
 
 @wp.func
+def trimmed_ends(frac: float, edge: float, rem2: float, reach: int):
+    """Cells (lo, hi) a row keeps below and above the particle's own along x: the end cells
+    farther than sqrt(rem2) are dropped."""
+    lo = reach
+    while lo > 0:
+        gx = face_gap(-lo, frac, edge)
+        if gx * gx < rem2:
+            break
+        lo -= 1
+    hi = reach
+    while hi > 0:
+        gx = face_gap(hi, frac, edge)
+        if gx * gx < rem2:
+            break
+        hi -= 1
+    return wp.vec2i(lo, hi)
+
+
+@wp.func
 def row_range(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec3, dy: int, dz: int,
               reach: int, piece: int, h2: float):
     """Sorted-index range [start, end) of the x-row (c.y + dy, c.z + dz) within reach of the particle.
@@ -140,22 +159,10 @@ def row_range(g: Grid, offsets: wp.array(dtype=wp.int32), c: wp.vec3i, f: wp.vec
             return empty
         base0 = g.dims[0] * (cy + g.dims[1] * cz)
         return wp.vec2i(offsets[base0], offsets[base0 + g.dims[0]])
-    # trim the row's ends to the cells that can hold a neighbour
-    lo = reach
-    while lo > 0:
-        gx = face_gap(-lo, f[0], g.cell[0])
-        if gx * gx < rem2:
-            break
-        lo -= 1
-    hi = reach
-    while hi > 0:
-        gx = face_gap(hi, f[0], g.cell[0])
-        if gx * gx < rem2:
-            break
-        hi -= 1
+    ends = trimmed_ends(f[0], g.cell[0], rem2, reach)
     nx = g.dims[0]
-    x0 = c[0] - lo
-    x1 = c[0] + hi
+    x0 = c[0] - ends[0]
+    x1 = c[0] + ends[1]
     if g.periodic[0] == 0:
         if piece == 1:
             return empty
