@@ -160,7 +160,9 @@ def profile(c: "Checkout", timed: list[str], case_dir: Path | None, left) -> dic
     got = {}
     tool = str(c.path / "tools" / "profile_kernels.py")
     if "sph" in timed:
-        got.update(parse_profile(c.run("profile-sph", [tool, "sph", "--reach", "3"], left()), "sph"))
+        for search in ("cells", "list"):
+            got.update(parse_profile(c.run(f"profile-sph-{search}", [tool, "sph", "--reach", "3", "--steps", "20",
+                                                                   "--neighbours", search], left()), f"sph_{search}"))
     if "coupled" in timed:
         got.update(parse_profile(c.run("profile-coupled", [tool, "coupled"], left()), "coupled"))
     for model in ("permeable", "impermeable") if case_dir is not None else ():

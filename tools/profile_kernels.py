@@ -1,6 +1,6 @@
 """GPU time per kernel in one step of the benchmark cases (CUDA activity timing).
 
-    python tools/profile_kernels.py sph [--dp 0.0034] [--reach 2]
+    python tools/profile_kernels.py sph [--dp 0.0034] [--reach 2] [--sort-skin 0.1] [--neighbours list]
     python tools/profile_kernels.py coupled [--dp 0.0058]
     python tools/profile_kernels.py overflow --case CASE.toml
 
@@ -63,6 +63,8 @@ def main() -> int:
     ap.add_argument("--case", default=None)
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--exchange", type=int, default=1, help="SPH steps per exchange (coupled, overflow)")
+    ap.add_argument("--sort-skin", type=float, default=0.1, help="sph: [sph].sort_skin in dp")
+    ap.add_argument("--neighbours", default="cells", help="sph: [sph].neighbour_search (cells, list)")
     a = ap.parse_args()
     from sphdem.adapters.warp_sph.solver import SphSolver
     from sphdem.benches.sph import CASE
@@ -73,11 +75,12 @@ def main() -> int:
     try:
         if a.what == "sph":
             base = load(CASE)
-            case = dataclasses.replace(base, sph=dataclasses.replace(base.sph, dp=a.dp or 0.0034))
+            case = dataclasses.replace(base, sph=dataclasses.replace(base.sph, dp=a.dp or 0.0034, sort_skin=a.sort_skin,
+                                                                     neighbour_search=a.neighbours))
             s = SphSolver(case, a.device, reach=a.reach)
             s.end_steps_at(math.inf)
             res, wall = profile(s.step, a.steps, a.device)
-            report(f"sph, {s.n} particles, reach {a.reach}", res, wall, a.steps)
+            report(f"sph, {s.n} particles, reach {a.reach}, skin {a.sort_skin} dp, {a.neighbours}", res, wall, a.steps)
         else:
             from sphdem.benches.coupled import bed_case
             from sphdem.couplers.simulation import CoupledSimulation
