@@ -161,7 +161,10 @@ def check_coupled_case(case) -> None:
     if abs(n_dem - round(n_dem)) > 1e-6 * n_dem or round(n_dem) < 1:
         raise CaseError("dem.dt", f"{dem.dt:g} s must divide the exchange interval sph.dt x "
                         f"coupling.sph_steps_per_exchange = {exchange:g} s")
-    radii = [s.radius for s in dem.spheres] + [row[3] for t in dem.templates for row in t.spheres]
+    from sphdem.adapters.packing import diameter_bounds
+    # a dense group's largest sphere is its distribution's largest diameter, not D50
+    radii = ([0.5 * diameter_bounds(s)[1] if s.arrangement == "dense" else s.radius for s in dem.spheres]
+             + [row[3] for t in dem.templates for row in t.spheres])
     if radii and c.support < 2 * max(radii):
         raise CaseError("coupling.support", f"{c.support:g} m is less than the largest DEM diameter "
                         f"{2 * max(radii):g} m")

@@ -167,6 +167,10 @@ def dem_count(spec) -> tuple[int, str, str]:
             n = _prod(lattice_counts(s))
             key, setting = (("spacing", f"spacing = {s.spacing:g} m") if s.spacing else
                             ("radius", f"radius = {s.radius:g} m"))
+        elif s.arrangement == "dense":
+            n = packed_target(s)
+            sizes = "" if s.size_distribution == "single" else f", {s.size_distribution} sizes"
+            key, setting = "porosity", f"radius = {s.radius:g} m (D50 / 2{sizes}) at porosity = {s.porosity:g}"
         else:
             n = packed_target(s)
             key, setting = (("count", f"count = {s.count}") if s.count else
