@@ -188,17 +188,22 @@ def _gave_up(s: DemSpheres, n: int, target: int, tries: int, stalled: int) -> st
 _DENSE_MADE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def dense_positions(s: DemSpheres, path: str) -> tuple[np.ndarray, np.ndarray]:
+def dense_positions(s: DemSpheres, path: str, base_dir=None) -> tuple[np.ndarray, np.ndarray]:
     """Centres (n, 3) and radii (n,) of a dense group (adapters/packing.py, on the CPU whatever the
-    run's device, so that a seed gives the same packing everywhere); its report goes to the run log."""
-    made = _DENSE_MADE.get(repr(s))
+    run's device, so that a seed gives the same packing everywhere; a ``below`` mesh relative to
+    ``base_dir``, the case file's folder); its report goes to the run log."""
+    made_key = repr(s)
+    if s.below:
+        from .packing_surface import mesh_path
+        made_key += str(mesh_path(s, base_dir).resolve())
+    made = _DENSE_MADE.get(made_key)
     if made is None:
         from .packing import dense_packing, packing_device
         t0 = time.perf_counter()
-        res, rep = dense_packing(s, path, packing_device())
+        res, rep = dense_packing(s, path, packing_device(), base_dir)
         print(f"{path} dense packing: {rep['text']}; {res.iterations} iterations, largest overlap "
               f"{max(res.worst, 0.0):.2g} of a radius, {time.perf_counter() - t0:.1f} s", flush=True)
-        made = _DENSE_MADE.setdefault(repr(s), (res.x, res.r))
+        made = _DENSE_MADE.setdefault(made_key, (res.x, res.r))
     return made[0].copy(), made[1].copy()
 
 
@@ -265,8 +270,10 @@ def _refuse_outside(key: str, what: str, ends, lo, hi, sides: bool = False) -> N
                             f"from {lo[k]:.6g} to {hi[k]:.6g} m (dem.domain_min/domain_max, else [domain])")
 
 
-def build_particles(spec: Dem, engine: str, path: str = "dem", domain=None) -> DemParticles:
-    """Explicit particles of ``spec`` for ``engine`` ('warp_dem' or 'liggghts').
+def build_particles(spec: Dem, engine: str, path: str = "dem", domain=None, base_dir=None) -> DemParticles:
+    """Explicit particles of ``spec`` for ``engine`` ('warp_dem' or 'liggghts'); files the case names
+    (a dense group's ``below`` mesh) are relative to ``base_dir``, the case file's folder (None: the
+    working folder).
 
     Spheres outside the DEM box (:func:`dem_box` of ``spec`` and the fluid's ``domain``, where one
     is known) are refused first, as is a packed group that cannot fit.
@@ -290,7 +297,7 @@ def build_particles(spec: Dem, engine: str, path: str = "dem", domain=None) -> D
 
     for i, s in enumerate(spec.spheres):
         if s.arrangement == "dense":
-            pts, radii = dense_positions(s, f"{path}.spheres[{i}]")
+            pts, radii = dense_positions(s, f"{path}.spheres[{i}]", base_dir)
         else:
             pts = lattice_positions(s) if s.arrangement == "lattice" else packed_positions(s, f"{path}.spheres[{i}]")
             radii = itertools.repeat(s.radius)

@@ -55,7 +55,8 @@ class DemSpheres:
     ``dense`` packs the region at a requested porosity (docs/dem-model.md, "Dense random
     packing"): as many spheres as the porosity asks, drawn from a size distribution defined by
     mass (D50 = 2 radius the mass-median diameter), relaxed from a random start until no two
-    overlap and all lie within the region.
+    overlap and all lie within the region; with ``below`` the region is the part of the box
+    under a surface mesh.
     """
 
     group: str = key("spheres", doc="body group name (coupling model and output are chosen per group)")
@@ -85,6 +86,9 @@ class DemSpheres:
         "cut at 2 size_spread either side")
     size_spread: float = key(0.0, doc="dense: the width of size_distribution (uniform: half-width over D50, below 1; "
                              "lognormal: standard deviation of ln D)", check=non_negative)
+    below: str = key("", doc="dense: a surface mesh (STL or OBJ, in m, relative to the case file): the region is the "
+                     "part of the box under it (whose points' upward vertical rays meet it), the mesh a wall the "
+                     "spheres lie under; porosity holds over that region; empty = the whole box", path=True)
 
     def validate(self, path):
         for i, c in enumerate("xyz"):
@@ -94,6 +98,8 @@ class DemSpheres:
             raise CaseError(f"{path}.spacing", f"{self.spacing} m overlaps spheres of radius {self.radius} m")
         if self.arrangement == "dense":
             self._validate_sizes(path)
+        elif self.below:
+            raise CaseError(f"{path}.below", "only a dense group (arrangement = \"dense\") fills the region under a mesh")
 
     def _validate_sizes(self, path):
         if self.size_distribution == "single" and self.size_spread:

@@ -48,7 +48,7 @@ class DemSimulation:
 
         parts = getattr(self.engine, "particles", None)
         if parts is None and not spec.liggghts.script:
-            parts = build_particles(spec, spec.engine)
+            parts = build_particles(spec, spec.engine, base_dir=case.base_dir)
         if parts is not None and parts.n == self.engine.n:
             self.mass = parts.mass
             self.stone_rows = [s.rows for s in parts.stones]
@@ -269,7 +269,7 @@ def record_trajectory(case, engine: str, device: str, work_dir: Path, interval: 
     _check_multiple("interval", interval, dt)
     every = max(1, int(round(interval / dt)))
     total = int(round(end / dt))
-    parts = build_particles(spec, engine)
+    parts = build_particles(spec, engine, base_dir=case.base_dir)
     eng = make_engine(engine, case, device, Path(work_dir))
     times, pos, vel, ang = [], [], [], []
     try:

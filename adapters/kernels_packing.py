@@ -4,7 +4,9 @@ The packing relaxes a soft-sphere energy by FIRE: each overlapping pair, and eac
 crosses a face of the region, is pushed apart by a unit-stiffness spring on the overlap
 (unit mass, so a push is an acceleration). Pairs come from a full Verlet list in CSR form
 (each pair seen from both spheres, partners in ascending order); each sphere gathers its own
-pushes (no atomics), so the result does not depend on thread order.
+pushes (no atomics), so the result does not depend on thread order. A region under a surface
+mesh (``below``) adds the mesh as one more wall (:func:`surface_pushes`) and casts the rays of
+its height field (:func:`top_heights`).
 """
 from __future__ import annotations
 
@@ -80,3 +82,70 @@ def fire_move(x: wp.array(dtype=wp.vec3d), x_listed: wp.array(dtype=wp.vec3d), v
     xi = x[i] + vi * dt
     x[i] = xi
     moved[i] = wp.length(xi - x_listed[i])
+
+
+# ---- a region under a surface mesh (``below``, adapters/packing_surface.py) ------------------------
+# The mesh is float32 and holds coordinates relative to the region's lower corner (small numbers, so
+# float32 keeps about 1e-7 of the region's size); the spheres' centres are shifted by the same corner.
+
+
+@wp.func
+def below_surface(mesh: wp.uint64, p: wp.vec3f) -> bool:
+    """Whether the upward vertical ray from p meets the mesh (p lies in the region under it)."""
+    return wp.mesh_query_ray_anyhit(mesh, p, wp.vec3f(0.0, 0.0, 1.0), 1.0e30)
+
+
+@wp.func
+def surface_offset(mesh: wp.uint64, p: wp.vec3f) -> wp.vec4d:
+    """(unit direction into the region, signed distance) of point p from the mesh (m): the distance to the
+    closest point of the mesh, positive under the surface, negative above it; the direction points from
+    the closest point to p under the surface and from p to it above (straight down where p is on it)."""
+    q = wp.mesh_query_point_no_sign(mesh, p, 1.0e30)
+    down = wp.vec4d(f64(0.0), f64(0.0), f64(-1.0), f64(0.0))
+    if not q.result:
+        return down
+    d = wp.vec3d(p - wp.mesh_eval_position(mesh, q.face, q.u, q.v))
+    dist = wp.length(d)
+    if dist <= f64(0.0):
+        return down
+    side = f64(-1.0)
+    if below_surface(mesh, p):
+        side = f64(1.0)
+    n = d * (side / dist)
+    return wp.vec4d(n[0], n[1], n[2], side * dist)
+
+
+@wp.kernel
+def surface_pushes(mesh: wp.uint64, corner: wp.vec3d, x: wp.array(dtype=wp.vec3d), r: wp.array(dtype=f64),
+                   grow: f64, v: wp.array(dtype=wp.vec3d), f: wp.array(dtype=wp.vec3d),
+                   worst: wp.array(dtype=f64), power: wp.array(dtype=wp.vec3d)):
+    """Adds to f the push of the surface (a wall the spheres lie under, unit stiffness on the overlap at
+    radii grown by ``grow``), to worst the surface overlap at the true radius over that radius, and
+    computes power = (f.v, f.f, v.v) again."""
+    i = wp.tid()
+    o = surface_offset(mesh, wp.vec3f(x[i] - corner))
+    n = wp.vec3d(o[0], o[1], o[2])
+    fi = f[i] + n * wp.max(grow * r[i] - o[3], f64(0.0))
+    f[i] = fi
+    worst[i] = wp.max(worst[i], (r[i] - o[3]) / r[i])
+    vi = v[i]
+    power[i] = wp.vec3d(wp.dot(fi, vi), wp.dot(fi, fi), wp.dot(vi, vi))
+
+
+@wp.kernel
+def top_heights(mesh: wp.uint64, x0: f64, y0: f64, dx: f64, dy: f64, ny: int, z_start: f64,
+                heights: wp.array(dtype=f64)):
+    """Height (m, relative to the corner) of the mesh's highest point over the centre of each xy grid cell
+    (row i * ny + j: x0 + (i + 1/2) dx, y0 + (j + 1/2) dy), from a ray cast down from z_start; -1e30
+    where the vertical line meets no triangle."""
+    t = wp.tid()
+    i = t // ny
+    j = t - i * ny
+    x = x0 + (f64(i) + f64(0.5)) * dx
+    y = y0 + (f64(j) + f64(0.5)) * dy
+    start = wp.vec3f(wp.float32(x), wp.float32(y), wp.float32(z_start))
+    q = wp.mesh_query_ray(mesh, start, wp.vec3f(0.0, 0.0, -1.0), 1.0e30)
+    h = f64(-1.0e30)
+    if q.result:
+        h = z_start - f64(q.t)
+    heights[t] = h

@@ -13,6 +13,9 @@
    O'Hern et al. (Phys. Rev. E 68, 011306, 2003), a random start relaxes to a random packing
    whenever the solid fraction is below jamming (about 0.64 for equal spheres in bulk).
 
+With ``below`` the region is the part of the box under a surface mesh, the mesh a wall like the
+faces (packing_surface.py).
+
 The porosity is that of the region: 1 - (solid volume) / (region volume), every sphere lying
 within the region (its faces are walls), so its layers next to the faces are looser and its core
 denser than the average; :func:`packing_report` gives both, the coordination number and the
@@ -93,9 +96,10 @@ def region_volume(s) -> float:
     return float(np.prod(np.array(s.max, dtype=float) - np.array(s.min, dtype=float)))
 
 
-def draw_diameters(s, rng: np.random.Generator) -> np.ndarray:
-    """Diameters drawn in order until the solid volume is nearest (1 - porosity) of the region's."""
-    target = (1.0 - s.porosity) * region_volume(s)
+def draw_diameters(s, rng: np.random.Generator, volume: float | None = None) -> np.ndarray:
+    """Diameters drawn in order until the solid volume is nearest (1 - porosity) of the region's
+    (``volume``, m^3; None: the box's)."""
+    target = (1.0 - s.porosity) * (region_volume(s) if volume is None else volume)
     d = np.zeros(0)
     while True:
         d = np.concatenate([d, sample_diameters(s, rng.random(max(1024, len(d))))])
@@ -108,7 +112,8 @@ def draw_diameters(s, rng: np.random.Generator) -> np.ndarray:
 
 
 def expected_count(s) -> int:
-    """Spheres a dense group makes, to about a percent (the mean sphere volume of its distribution)."""
+    """Spheres a dense group makes, to about a percent (the mean sphere volume of its distribution); under
+    a mesh (``below``), those of its whole box, an upper bound (the mesh is read only when packing)."""
     u = (np.arange(4096) + 0.5) / 4096
     mean_volume = float(np.mean(math.pi / 6.0 * sample_diameters(s, u) ** 3))
     return int(round((1.0 - s.porosity) * region_volume(s) / mean_volume))
@@ -156,10 +161,11 @@ class Fire:
         return 1.0 - self.alpha, self.alpha * math.sqrt(vv / ff) if ff > 0.0 else 0.0
 
 
-def relax(x: np.ndarray, r: np.ndarray, lo, hi, device: str = "cpu") -> Relaxed:
+def relax(x: np.ndarray, r: np.ndarray, lo, hi, device: str = "cpu", surface=None) -> Relaxed:
     """FIRE relaxation of spheres (x, r) in the box [lo, hi] until the overlaps are within tolerance
     (or MAX_ITERATIONS pass); see the module's docstring. The Verlet list reaches SKIN r_max beyond
-    contact and is built again once a sphere has moved half that far."""
+    contact and is built again once a sphere has moved half that far. With a ``surface``
+    (packing_surface.py, made on ``device``) the spheres lie under its mesh too, a wall like the faces."""
     n = len(r)
     skin = SKIN * float(r.max())
     with wp.ScopedDevice(device):
@@ -176,6 +182,9 @@ def relax(x: np.ndarray, r: np.ndarray, lo, hi, device: str = "cpu") -> Relaxed:
                 reach = (1.0 + INFLATIONS[0]) * r
                 start, partner = (wp.array(a, dtype=wp.int32) for a in verlet_list(listed.numpy(), reach, skin))
             wp.launch(kp.overlap_pushes, n, inputs=[start, partner, wx, wr, wp.float64(grow), *box, v, f, worst, power])
+            if surface is not None:
+                wp.launch(kp.surface_pushes, n, inputs=[surface.mesh.id, wp.vec3d(*map(float, surface.corner)), wx, wr,
+                                                        wp.float64(grow), v, f, worst, power])
             w = float(worst.numpy().max())
             last = stage + 1 == len(INFLATIONS)
             if (w <= OVERLAP_TOLERANCE and last) or it == MAX_ITERATIONS:
@@ -204,7 +213,7 @@ def packing_device() -> str:
     return "cpu" if wp.is_cpu_available() else str(wp.get_preferred_device())
 
 
-def dense_packing(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
+def dense_packing(s, path: str, device: str = "cpu", base_dir=None) -> tuple[Relaxed, dict]:
     """Centres and radii of a dense group (rows in spatial order) and its :func:`packing_report`;
     CaseError naming ``path``'s keys where the region cannot hold the porosity.
 
@@ -213,7 +222,16 @@ def dense_packing(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
     one's plus the miss of its core porosity (the looser layers along the faces keep about the same
     excess of void; one the region cannot hold goes back halfway), until the core's porosity is
     within CORE_MISS of ``porosity``; after CORE_TRIES packings the one whose core came nearest.
+
+    ``below``: the region under that mesh (relative to ``base_dir``, the case file's folder), at
+    ``porosity`` over that region (packing_surface.py).
     """
+    if s.below:
+        if s.porosity_in != "region":
+            raise CaseError(f"{path}.porosity_in", "a region under a mesh (below) holds its porosity over the "
+                            "whole region only: leave porosity_in = \"region\"")
+        from .packing_surface import surface_region
+        return pack_region(s, path, device, surface_region(s, path, base_dir, device))
     if s.porosity_in == "region":
         return pack_region(s, path, device)
     lo, hi = np.array(s.min, dtype=float), np.array(s.max, dtype=float)
@@ -237,20 +255,28 @@ def dense_packing(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
     return min(made, key=lambda m: m[0])[1:3]
 
 
-def pack_region(s, path: str, device: str = "cpu") -> tuple[Relaxed, dict]:
-    """:func:`dense_packing` at ``s.porosity`` over the whole region."""
+def pack_region(s, path: str, device: str = "cpu", surface=None) -> tuple[Relaxed, dict]:
+    """:func:`dense_packing` at ``s.porosity`` over the whole region (the box, or the part of it under
+    ``surface``)."""
     lo, hi = np.array(s.min, dtype=float), np.array(s.max, dtype=float)
     a, b = diameter_bounds(s)
     if np.any(hi - lo < b):
         raise CaseError(f"{path}.max", f"region narrower than the largest diameter {b:g} m")
     rng = np.random.default_rng(s.seed)
-    r = 0.5 * draw_diameters(s, rng)
-    x = lo + r[:, None] + rng.random((len(r), 3)) * (hi - lo - 2.0 * r[:, None])
+    if surface is None:
+        r = 0.5 * draw_diameters(s, rng)
+        x = lo + r[:, None] + rng.random((len(r), 3)) * (hi - lo - 2.0 * r[:, None])
+    else:
+        from .packing_surface import random_centres
+        r = 0.5 * draw_diameters(s, rng, surface.volume)
+        x = random_centres(surface, r, lo, hi, rng, f"{path}.below")
     order = spatial_order(x, b)
-    res = relax(x[order], r[order], lo, hi, device)
+    res = relax(x[order], r[order], lo, hi, device, surface)
     if res.worst > OVERLAP_TOLERANCE:
         raise CaseError(f"{path}.porosity", _jammed(s, res))
-    return res, packing_report(res.x, res.r, lo, hi, 2.0 * s.radius)
+    if surface is None:
+        return res, packing_report(res.x, res.r, lo, hi, 2.0 * s.radius)
+    return res, packing_report(res.x, res.r, lo, hi, 2.0 * s.radius, surface.volume, surface.heights_at)
 
 
 def _jammed(s, res: Relaxed) -> str:

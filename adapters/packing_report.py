@@ -36,9 +36,10 @@ def contacts(x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pairs[near], d[near] / dist[near, None]
 
 
-def core_porosity(x: np.ndarray, r: np.ndarray, lo, hi, margin: float) -> float | None:
-    """Void fraction of the grid points in [lo + margin, hi - margin] (None where that box is empty);
-    the spheres overlapping nowhere, a point lies in at most one."""
+def core_porosity(x: np.ndarray, r: np.ndarray, lo, hi, margin: float, heights=None) -> float | None:
+    """Void fraction of the grid points in [lo + margin, hi - margin] (None where that box is empty),
+    with ``heights`` (a function of points (n, 2) of the plan: the region's top there) those at least
+    ``margin`` under it too; the spheres overlapping nowhere, a point lies in at most one."""
     from scipy.spatial import cKDTree
 
     a, b = np.asarray(lo) + margin, np.asarray(hi) - margin
@@ -47,20 +48,26 @@ def core_porosity(x: np.ndarray, r: np.ndarray, lo, hi, margin: float) -> float 
     step = (float(np.prod(b - a)) / CORE_POINTS) ** (1.0 / 3.0)
     axes = [a[k] + step * (np.arange(max(1, int((b[k] - a[k]) / step))) + 0.5) for k in range(3)]
     pts = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    if heights is not None:
+        pts = pts[pts[:, 2] <= heights(pts[:, :2]) - margin]
+        if not len(pts):
+            return None
     inside = cKDTree(pts).query_ball_point(x, r, return_length=True)
     return float(1.0 - np.sum(inside) / len(pts))
 
 
-def packing_report(x: np.ndarray, r: np.ndarray, lo, hi, d50: float) -> dict:
-    """The measures above, by name; ``text`` holds them on one line."""
-    volume = float(np.prod(np.asarray(hi) - np.asarray(lo)))
+def packing_report(x: np.ndarray, r: np.ndarray, lo, hi, d50: float, volume: float | None = None,
+                   heights=None) -> dict:
+    """The measures above, by name; ``text`` holds them on one line. A region under a surface gives its
+    ``volume`` (m^3) and ``heights`` (its top, see :func:`core_porosity`)."""
+    volume = float(np.prod(np.asarray(hi) - np.asarray(lo))) if volume is None else volume
     pairs, n = contacts(x, r)
     fabric = n.T @ n / max(len(n), 1)
     eig = np.linalg.eigvalsh(fabric)
     rep = {
         "spheres": len(r),
         "porosity": 1.0 - float(np.sum(4.0 / 3.0 * math.pi * r**3)) / volume,
-        "core_porosity": core_porosity(x, r, lo, hi, 2.0 * d50),
+        "core_porosity": core_porosity(x, r, lo, hi, 2.0 * d50, heights),
         "coordination": 2.0 * len(pairs) / len(r),
         "fabric_eigenvalues": [float(e) for e in eig],
         "anisotropy": float(eig[-1] - eig[0]),

@@ -34,7 +34,7 @@ class CoupledSimulation(FluidSimulation):
             self.probes = Probes(self.solver, case.probes)
             self.dt = case.sph.dt
             # each sphere's own mass (kg), rows as in every engine (both start from build_particles)
-            self.sphere_mass = build_particles(case.dem, case.dem.engine).mass
+            self.sphere_mass = build_particles(case.dem, case.dem.engine, base_dir=case.base_dir).mass
         except BaseException:
             self.dem.close()
             raise

@@ -84,7 +84,7 @@ def export_initial(source: str, path: Path, quick: bool) -> Path:
     check = shipped(source)
     case = load(check.case_file(quick) if check else source)
     p = build_particles(case.dem, "liggghts" if any(b.representation != "bonded" for b in case.dem.bodies)
-                        else "warp_dem")
+                        else "warp_dem", base_dir=case.base_dir)
     t = Trajectory(code="initial", case=case.case.name, time=np.zeros(1), id=p.ids, radius=p.radius,
                    position=p.position[None], velocity=p.velocity[None], angular_velocity=p.angular_velocity[None],
                    mass=p.mass, body=p.body)

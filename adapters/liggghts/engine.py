@@ -88,7 +88,7 @@ class LiggghtsDem(DemEngine):
             self.particles = None
             deck = script_deck(case)
         else:
-            self.particles = build_particles(self.spec, "liggghts", domain=case.domain)
+            self.particles = build_particles(self.spec, "liggghts", domain=case.domain, base_dir=case.base_dir)
             if self.ranks > 1 and any(s.representation == "clump" for s in self.particles.stones):
                 raise CaseError("dem.liggghts.ranks", "stones (multisphere clumps) run on one rank in this "
                                 "adapter; set ranks = 1")

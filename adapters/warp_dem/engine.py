@@ -65,7 +65,7 @@ class WarpDem(DemEngine):
     def _build_model(self, case) -> None:
         """The host-side model: particles, walls, bonds and clumps of the case's [dem] section."""
         spec = self.spec
-        self.particles = parts = build_particles(spec, "warp_dem", domain=case.domain)
+        self.particles = parts = build_particles(spec, "warp_dem", domain=case.domain, base_dir=case.base_dir)
         self._n = parts.n
         self._dt = float(spec.dt)
         self.ids = parts.ids
