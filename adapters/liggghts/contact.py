@@ -7,7 +7,8 @@ spheres, m_eff = m between a sphere and a wall), so c must be derived per contac
 
     c = -2 ln(e) sqrt(m_eff k) / sqrt(pi^2 + ln(e)^2)              (dem_formulas.md)
 
-Hence every (material, mass) class of particle gets its own atom type, and every wall
+Hence every (material, mass) class of particle gets its own atom type (a size distribution's
+masses in classes, inputdeck.mass_classes), and every wall
 material its own type, so that each type pair has one m_eff and e holds for pairs and
 walls alike. Pair values mix the two materials by their mean (as in ``DemMaterial``).
 """

@@ -109,23 +109,56 @@ def processors(ranks: int, lo, hi, positions=None) -> str:
     return "processors " + " ".join(grid)
 
 
+#: a material's loose spheres of at most this many distinct masses get one atom type per mass ...
+MASS_TYPES_EXACT = 8
+#: ... more (a size distribution) get one per class of masses within this ratio of the class's
+#: lightest, its dashpots set for the geometric mean of its lightest and heaviest mass: the damping
+#: ratio c / (2 sqrt(m_eff k)) of any contact is then within a factor MASS_CLASS_RATIO^(1/4) of the
+#: one asked (e = 0.25 comes out between 0.23 and 0.27)
+MASS_CLASS_RATIO = 1.2
+
+
+def mass_classes(particles, mass: np.ndarray, clump_rows: np.ndarray) -> dict[int, tuple]:
+    """Row -> (class key, mass for the dashpots, label's mass) for the loose rows of every material with
+    more than MASS_TYPES_EXACT distinct masses; the classes run up from each material's lightest mass."""
+    out: dict[int, tuple] = {}
+    for mat in np.unique(particles.material):
+        rows = np.nonzero((particles.material == mat) & ~clump_rows)[0]
+        masses = np.unique(mass[rows])
+        if len(masses) <= MASS_TYPES_EXACT:
+            continue
+        first = np.searchsorted(masses, mass[rows])  # index of each row's mass among the distinct ones
+        start, c = 0, 0
+        while start < len(masses):
+            end = int(np.searchsorted(masses, masses[start] * MASS_CLASS_RATIO, side="right"))
+            lo, hi = float(masses[start]), float(masses[end - 1])
+            for i in rows[(first >= start) & (first < end)]:
+                out[int(i)] = (("class", c), math.sqrt(lo * hi), f"{lo:.4g}-{hi:.4g}")
+            start, c = end, c + 1
+    return out
+
+
 def _types(particles, spec):
-    """Atom types: one per (material, mass, loose/clump) class of rows, then one per wall material."""
+    """Atom types: one per (material, mass, loose/clump) class of rows, the masses of a material's loose
+    spheres in classes where it has more than MASS_TYPES_EXACT (:func:`mass_classes`), then one per
+    wall material. Radius and density are per atom (the data file), whatever the type."""
     mass = particles.mass.copy()
     clump_rows = np.zeros(particles.n, dtype=bool)
     for s in particles.stones:
         if s.representation == "clump":
             mass[s.rows] = mass[s.rows].sum()  # LIGGGHTS gives every member the body's mass
             clump_rows[s.rows] = True
+    classes = mass_classes(particles, mass, clump_rows)
     types: list[TypeInfo] = []
     index: dict[tuple, int] = {}
     row_type = np.zeros(particles.n, dtype=np.int32)
     for i in range(particles.n):
-        k = (int(particles.material[i]), float(f"{mass[i]:.12e}"), bool(clump_rows[i]))
+        m_key, m_type, m_label = classes.get(i, (float(f"{mass[i]:.12e}"), float(mass[i]), f"{mass[i]:.6g}"))
+        k = (int(particles.material[i]), m_key, bool(clump_rows[i]))
         if k not in index:
             index[k] = len(types) + 1
-            label = f"{spec.materials[k[0]].name} {'clump' if k[2] else 'sphere'} m={mass[i]:.6g} kg"
-            types.append(TypeInfo(k[0], float(mass[i]), False, label))
+            label = f"{spec.materials[k[0]].name} {'clump' if k[2] else 'sphere'} m={m_label} kg"
+            types.append(TypeInfo(k[0], m_type, False, label))
         row_type[i] = index[k]
     wall_type: dict[str, int] = {}
     for w in spec.walls:
