@@ -5,10 +5,12 @@ import math
 from pathlib import Path
 
 import numpy as np
+import warp as wp
 
 from sphdem.adapters.dem_build import build_particles
 from sphdem.adapters.dem_engine import make_engine
 from sphdem.adapters.fluid_solver import ParticleKind
+from sphdem.adapters.warp_sph import kernels_probes
 from sphdem.adapters.warp_sph.probes import Probes
 from sphdem.adapters.warp_sph.simulation import FluidSimulation
 from sphdem.adapters.warp_sph.solver import SphSolver
@@ -35,6 +37,8 @@ class CoupledSimulation(FluidSimulation):
             self.dt = case.sph.dt
             # each sphere's own mass (kg), rows as in every engine (both start from build_particles)
             self.sphere_mass = build_particles(case.dem, case.dem.engine, base_dir=case.base_dir).mass
+            self._sphere_mass_d = wp.array(np.asarray(self.sphere_mass, dtype=np.float64), device=self.solver.device)
+            self._sphere_sums = wp.zeros(4, dtype=wp.float64, device=self.solver.device)
         except BaseException:
             self.dem.close()
             raise
@@ -112,11 +116,15 @@ class CoupledSimulation(FluidSimulation):
         return super().probe_columns() + ["dem_kinetic_energy", "fluid_force_x", "fluid_force_y", "fluid_force_z"]
 
     def probe_values(self) -> list[float]:
+        """The fluid's columns, then the DEM kinetic energy (J) and the total fluid force on the spheres
+        (N), summed on the device."""
         vals = super().probe_values()
-        v = self.dem.velocities().numpy()
-        ke = 0.5 * float(np.sum(self.sphere_mass * np.einsum("ij,ij->i", v, v)))
-        total = self.coupler.force.numpy()[: self.dem.n].sum(axis=0) if self.dem.n else np.zeros(3)
-        return vals + [ke, *map(float, total)]
+        out = self._sphere_sums
+        out.zero_()
+        wp.launch(kernels_probes.sphere_sums, dim=self.dem.n,
+                  inputs=[self.dem.velocities(), self._sphere_mass_d, self.coupler.force], outputs=[out],
+                  device=self.solver.device)
+        return vals + [float(c) for c in out.numpy()]
 
     def save_state(self):
         self.coupler.finish()

@@ -220,14 +220,48 @@ class Probe:
     water_height: height of the free surface above ``point`` (x, y), where the kernel
     fluid fraction falls below 0.5. front: largest coordinate of fluid along ``axis``
     (+ dp/2) among fluid particles within ``band`` of point's other coordinate(s).
+    pressure_line: the pressure (as ``pressure``) at ``count`` points evenly spaced from
+    ``point`` to ``end``, columns NAME_0 .. NAME_{count-1}. force: the fluid's pressure and
+    viscous force on the boundary particles of the [[walls]] entry named ``wall`` (only those
+    inside [min, max] when given) and its moment about ``point``, columns NAME_fx, NAME_fy,
+    NAME_fz (N) and NAME_mx, NAME_my, NAME_mz (N m); the same pair terms the fluid feels
+    from the wall, with the sign reversed, so the two balance exactly.
     """
 
-    name: str = key(doc="column name in probes.csv")
-    type: Literal["pressure", "water_height", "front"] = key(doc="what is measured")
-    point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point", unit="m")
+    name: str = key(doc="column name in probes.csv (the stem of the columns of a pressure_line or force)")
+    type: Literal["pressure", "water_height", "front", "pressure_line", "force"] = key(doc="what is measured")
+    point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point; "
+                          "pressure_line: the first end; force: the point the moment is taken about", unit="m")
     axis: Axis = key("x", doc="front: direction of travel")
     band: float = key(0.0, doc="front: only particles within this height above point count; 0 = all",
                       unit="m", check=non_negative)
+    end: Vec3 | None = key(None, doc="pressure_line: the last end", unit="m")
+    count: int = key(10, doc="pressure_line: points on the line, both ends included",
+                     check=in_range(2, 1000))
+    wall: str = key("", doc="force: the name of the [[walls]] entry whose force is measured")
+    min: Vec3 | None = key(None, doc="force: only the wall's particles inside [min, max] count (a face of a tank, "
+                           "the base of a caisson); a box fixed in space; unset = all of them", unit="m")
+    max: Vec3 | None = key(None, doc="force: upper corner of that box", unit="m")
+
+    def validate(self, path):
+        if self.type == "pressure_line" and self.end is None:
+            raise CaseError(f"{path}.end", "required for a pressure_line probe")
+        if self.type == "force":
+            if not self.wall:
+                raise CaseError(f"{path}.wall", "required for a force probe: the name of a [[walls]] entry")
+            if (self.min is None) != (self.max is None):
+                raise CaseError(f"{path}.{'max' if self.max is None else 'min'}", "give both min and max, or neither")
+            if self.min is not None:
+                _check_box(path, self.min, self.max)
+
+    @property
+    def columns(self) -> list[str]:
+        """The probe's columns in probes.csv."""
+        if self.type == "pressure_line":
+            return [f"{self.name}_{k}" for k in range(self.count)]
+        if self.type == "force":
+            return [f"{self.name}_{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz")]
+        return [self.name]
 
 
 @dataclass(frozen=True, kw_only=True)

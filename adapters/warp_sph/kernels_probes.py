@@ -1,11 +1,16 @@
-"""Warp kernels of the probes: kernel interpolation at points, surge-front extent."""
+"""Warp kernels of the probes: kernel interpolation at points, surge-front extent, the fluid's
+force on a wall (the interaction pass's own pair terms), and the sums of the energy columns."""
 import warp as wp
 
-from sphdem.adapters.fluid_solver import FLUID
+from sphdem.adapters.fluid_solver import FLUID, WALL
 from sphdem.adapters.neighbours.cells import Grid, cell_coord, cell_fraction, neighbour_row, row_count, separation
 from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value
 
 from .constants import SphConstants
+from .kernels_forces import Other, Own, PassOptions, empty_sums
+from .kernels_forces import _particle_terms as pass_particle_terms
+from .kernels_forces import _pressure_terms as pass_pressure_terms
+from .kernels_forces import _viscous_terms as pass_viscous_terms
 from .laws import tait_pressure
 
 wp.set_module_options({"enable_backward": False})
@@ -58,3 +63,125 @@ def front_extent(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), axi
     val = xi[axis[p]]
     if val > out[p, 0]:
         wp.atomic_max(out, p, 0, val)
+
+
+@wp.kernel
+def fluid_speeds(v: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32),
+                 v2_sum: wp.array(dtype=wp.float64), v2_max: wp.array(dtype=float)):
+    # v2_sum[0] += |v|^2 (m^2/s^2, in float64), v2_max[0] = max |v|^2 over the fluid
+    i = wp.tid()
+    if kind[i] != FLUID:
+        return
+    v2 = wp.dot(v[i], v[i])
+    wp.atomic_add(v2_sum, 0, wp.float64(v2))
+    if v2 > v2_max[0]:  # read first: once the maximum is high most threads skip the atomic
+        wp.atomic_max(v2_max, 0, v2)
+
+
+@wp.kernel
+def sphere_sums(v: wp.array(dtype=wp.vec3), mass: wp.array(dtype=wp.float64), force: wp.array(dtype=wp.vec3),
+                out: wp.array(dtype=wp.float64)):
+    # out = (sum m |v|^2 / 2 (J), sum of force x, y, z (N)) over the spheres
+    i = wp.tid()
+    vi = v[i]
+    fi = force[i]
+    wp.atomic_add(out, 0, wp.float64(0.5) * mass[i] * wp.float64(wp.dot(vi, vi)))
+    for c in range(3):
+        wp.atomic_add(out, 1 + c, wp.float64(fi[c]))
+
+
+@wp.struct
+class ForceProbes:
+    """The force probes of one launch (index p): which wall, which of its particles, moment point."""
+
+    wall: wp.array(dtype=wp.int32)  #: index of the [[walls]] entry
+    lo: wp.array(dtype=wp.vec3)  #: the wall's particles counted lie in [lo, hi], m
+    hi: wp.array(dtype=wp.vec3)
+    point: wp.array(dtype=wp.vec3)  #: the moment is taken about this point, m
+
+
+@wp.func
+def vec3d_of(v: wp.vec3):
+    return wp.vec3d(wp.float64(v[0]), wp.float64(v[1]), wp.float64(v[2]))
+
+
+@wp.func
+def counted(pr: ForceProbes, p: int, wall: int, x: wp.vec3):
+    """Whether a wall particle of wall ``wall`` at x belongs to force probe p."""
+    if wall != pr.wall[p]:
+        return False
+    lo = pr.lo[p]
+    hi = pr.hi[p]
+    return x[0] >= lo[0] and x[1] >= lo[1] and x[2] >= lo[2] and x[0] <= hi[0] and x[1] <= hi[1] and x[2] <= hi[2]
+
+
+_FORCE_KERNELS = {}
+
+
+def wall_force_kernel(options: PassOptions):
+    """The force probes' kernel for the interaction pass of ``options`` (built once, then cached)."""
+    if options not in _FORCE_KERNELS:
+        _FORCE_KERNELS[options] = _build_wall_force(options)
+    return _FORCE_KERNELS[options]
+
+
+def _pushed_by(o: PassOptions):
+    """The acceleration a fluid particle a gets from a wall particle b: the pass's own pair terms
+    (pressure, viscosity; porous fluid's eps_a share of the pressure term) for ``o``."""
+    own, other = pass_particle_terms(o)
+    add_pressure, pressure_of_sums = pass_pressure_terms(o)
+    add_viscous, _ = pass_viscous_terms(o)
+
+    @wp.func
+    def pushed_by(a: Own, b: Other, k: KernelConstants, c: SphConstants):
+        s = add_pressure(empty_sums(), a, b, k)
+        s = add_viscous(s, a, b, c)
+        return s.acc + a.eps * pressure_of_sums(s, a)
+
+    return own, other, pushed_by
+
+
+def _build_wall_force(o: PassOptions):
+    own, other, pushed_by = _pushed_by(o)
+    pieces = 2 if o.periodic else 1
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def wall_force(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
+                   ids: wp.array(dtype=wp.int32), wall_of_id: wp.array(dtype=wp.int32),
+                   offsets: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
+                   eps: wp.array(dtype=float), mass: wp.array(dtype=float), pr: ForceProbes,
+                   out: wp.array2d(dtype=wp.vec3d)):
+        # out[p] = (force, moment about pr.point[p]) on the counted particles of probe p's wall: minus
+        # what each of them adds to its fluid neighbours' momentum (mass times acceleration) in the pass
+        i, p = wp.tid()
+        if kind[i] != WALL:
+            return
+        x4 = xr[i]
+        xb = wp.vec3(x4[0], x4[1], x4[2])
+        if not counted(pr, p, wall_of_id[ids[i]], xb):
+            return
+        m_b = c.mass
+        if wp.static(o.own_mass):
+            m_b = mass[i]
+        cc = cell_coord(g, xb)
+        f = cell_fraction(g, xb, cc)
+        force = wp.vec3(0.0, 0.0, 0.0)
+        for row in range(wp.static((2 * o.reach + 1) ** 2 * pieces)):
+            rng = neighbour_row(g, offsets, cc, f, row, wp.static(o.reach), wp.static(pieces), k.h2)
+            for j in range(rng[0], rng[1]):
+                if kind[j] == FLUID:
+                    a = own(xr[j], vp[j], kind[j], eps, j)
+                    d = a.x - xb
+                    if wp.static(o.periodic):
+                        d = separation(g, a.x, xb)
+                    r2 = wp.dot(d, d)
+                    if r2 < k.h2:
+                        m_a = c.mass
+                        if wp.static(o.own_mass):
+                            m_a = mass[j]
+                        force -= m_a * pushed_by(a, other(a, x4, vp[i], m_b, d, r2, k), k, c)
+        fd = vec3d_of(force)
+        wp.atomic_add(out, p, 0, fd)
+        wp.atomic_add(out, p, 1, wp.cross(vec3d_of(xb - pr.point[p]), fd))
+
+    return wall_force

@@ -53,12 +53,12 @@ class FluidSimulation:
         return cols
 
     def probe_values(self) -> list[float]:
-        """Probes, fluid kinetic energy (J), fastest fluid particle (m/s), mass moved by each pump (kg)."""
+        """Probes, fluid kinetic energy (J), fastest fluid particle (m/s), mass moved by each pump (kg);
+        the sums are taken on the device, only they come to the host."""
         vals = self.probes.values()
         s = self.solver
-        v = s.state.v.numpy()[s.state.kind.numpy() == ParticleKind.FLUID]
-        v2 = np.einsum("ij,ij->i", v, v)
-        vals += [0.5 * s.params.mass * float(v2.sum()), float(np.sqrt(v2.max())) if len(v2) else 0.0]
+        v2_sum, v2_max = self.probes.fluid_speeds()
+        vals += [0.5 * s.params.mass * v2_sum, float(np.sqrt(v2_max))]
         vals += list(s.recycled() * s.params.mass)
         return vals
 

@@ -1,0 +1,95 @@
+"""Probes: the hydrostatic force and moment on a tank wall, the wall force as the exact reaction of
+what the fluid feels, pressure lines, the energy columns summed on the device, and bad probes."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdem.adapters.fluid_solver import ParticleKind
+from sphdem.adapters.warp_sph.simulation import FluidSimulation
+from sphdem.case import load, loads
+from sphdem.errors import CaseError
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "tank_wall_force.toml"
+RHO, G, H, W = 1000.0, 9.81, 1.0, 0.45  # the example's water: density, gravity, depth, slice width
+
+
+@pytest.fixture(scope="module")
+def tank():
+    """The example run for 0.1 s (the water released at rest, its walls settled)."""
+    sim = FluidSimulation(load(EXAMPLE), "cpu")
+    sim.advance(0.1)
+    return sim
+
+
+def test_hydrostatic_force_and_moment_on_a_tank_wall(tank):
+    v = dict(zip(tank.probe_columns(), tank.probe_values()))
+    force = RHO * G * H**2 / 2 * W  # N on the slice: rho g H^2 / 2 per metre
+    moment = RHO * G * H**3 / 6 * W  # N m about the wall's foot, y component (r x F with r up, F along +x)
+    assert v["wall_x_fx"] == pytest.approx(force, rel=0.01)  # measured -0.43 %
+    assert v["wall_x_my"] == pytest.approx(moment, rel=0.01)  # measured -0.46 %
+    # the slice is uniform in y and the moment point mid-slice: no force across it, no moment about x or z
+    assert abs(v["wall_x_fy"]) < 1e-5 * force
+    assert abs(v["wall_x_mx"]) < 1e-4 * moment and abs(v["wall_x_mz"]) < 1e-4 * moment
+    # the whole tank carries the water's weight, and no net horizontal force
+    weight = RHO * G * H * W * 0.5
+    assert v["tank_fz"] == pytest.approx(-weight, rel=0.01)  # measured -0.40 %
+    assert abs(v["tank_fx"]) < 1e-3 * weight
+    # the pressure line one dp from the wall: hydrostatic away from the free surface
+    z = np.linspace(0.05, 0.95, 10)
+    p = np.array([v[f"p_wall_{k}"] for k in range(10)])
+    assert p[:-1] == pytest.approx(RHO * G * (H - z[:-1]), rel=0.01)
+
+
+def test_wall_force_is_the_reaction_of_what_the_fluid_feels_from_the_walls(tank):
+    # sum over the fluid of m (a - g) = the walls' pressure and viscous pull on it (the fluid's own
+    # pairs cancel): minus the tank's force, when both come from one packed state
+    s = tank.solver
+    s.interact(0)
+    kind = s.state.kind.numpy()
+    acc = s.acc.numpy()[kind == ParticleKind.FLUID].astype(np.float64)
+    pull = s.params.mass * (acc - np.asarray(s.params.gravity)).sum(axis=0)
+    v = dict(zip(tank.probe_columns(), tank.probe_values()))
+    tank_force = np.array([v["tank_fx"], v["tank_fy"], v["tank_fz"]])
+    assert np.abs(pull + tank_force).max() < 1e-4 * RHO * G * H * W * 0.5
+
+
+def test_probes_do_not_change_the_run():
+    a, b = FluidSimulation(load(EXAMPLE), "cpu"), FluidSimulation(load(EXAMPLE), "cpu")
+    for k in range(1, 6):
+        a.advance(0.004 * k)
+        a.probe_values()
+        b.advance(0.004 * k)
+    ha, hb = a.solver.host_arrays(), b.solver.host_arrays()
+    assert a.steps == b.steps > 5
+    for key in ("x", "v", "rho"):
+        assert np.array_equal(ha[key], hb[key])
+
+
+def test_energy_columns_summed_on_the_device_match_the_host_sums(tank):
+    v = dict(zip(tank.probe_columns(), tank.probe_values()))
+    h = tank.solver.host_arrays()
+    u = h["v"][h["kind"] == ParticleKind.FLUID].astype(np.float64)
+    u2 = np.einsum("ij,ij->i", u, u)
+    assert v["kinetic_energy"] == pytest.approx(0.5 * tank.solver.params.mass * u2.sum(), rel=1e-6)
+    assert v["max_speed"] == pytest.approx(np.sqrt(u2.max()), rel=1e-6)
+    assert v["kinetic_energy"] > 0.0
+
+
+def _case_with_probe(probe: str):
+    text = EXAMPLE.read_text()
+    return loads(text[:text.index("[[probes]]")] + probe + text[text.index("[run]"):], str(EXAMPLE))
+
+
+@pytest.mark.parametrize("probe, key", [
+    ('[[probes]]\nname = "f"\ntype = "force"\nwall = "caisson"\npoint = [0, 0, 0]\n', "probes[0].wall"),
+    ('[[probes]]\nname = "f"\ntype = "force"\npoint = [0, 0, 0]\n', "probes[0].wall"),
+    ('[[probes]]\nname = "f"\ntype = "force"\nwall = "tank"\npoint = [0, 0, 0]\nmin = [0, 0, 0]\n', "probes[0].max"),
+    ('[[probes]]\nname = "p"\ntype = "pressure_line"\npoint = [0.1, 0.1, 0.1]\n', "probes[0].end"),
+    ('[[probes]]\nname = "p"\ntype = "pressure_line"\npoint = [0.1, 0.1, 0.1]\nend = [0.1, 0.1, 9]\n',
+     "probes[0].end"),
+])
+def test_bad_probes_name_their_key(probe, key):
+    with pytest.raises(CaseError) as e:
+        FluidSimulation(_case_with_probe(probe), "cpu")
+    assert e.value.key == key
