@@ -8,7 +8,7 @@ from sphdem.adapters.dem_build import build_particles, rotation_matrix
 from sphdem.case import load
 from sphdem.output import FrameWriter
 from sphdem.validation.cases.overflow import COARSE_DIR
-from sphdem.validation.cases.overflow.report import discharge, make_report
+from sphdem.validation.cases.overflow.report import caisson_estimate, discharge, make_report
 from sphdem.validation.cases.overflow.stones import crest_profile, displacement, group_summary, stones_of
 
 CASE = COARSE_DIR / "overflow_coarse_permeable.toml"
@@ -56,9 +56,11 @@ def synthetic_run(tmp_path, shift_armour, shift_mound, frames=3):
     t = np.linspace(0.0, 1.8, 61)
     rate = 3000.0  # kg/s moved by the pump
     with open(out / "probes.csv", "w") as fh:
-        fh.write("time,h_upstream,h_crown,h_armour,h_downstream,recycled_mass_0\n")
-        for tt in t:
-            fh.write(f"{tt},{19.0},{3.0},{4.0},{7.0},{rate * tt}\n")
+        fh.write("time,h_upstream,h_crown,h_armour,h_downstream,h_caisson_sea,h_caisson_harbour,caisson_fx,"
+                 "caisson_fz,caisson_my,caisson_base_fz,recycled_mass_0\n")
+        for tt in t:  # the caisson's loads grow linearly in time, its levels stay
+            fh.write(f"{tt},{19.0},{3.0},{4.0},{7.0},{17.78},{3.78},{1e6 * tt},{2e5 * tt},{5e6 * tt},{3e5 * tt},"
+                     f"{rate * tt}\n")
     return out, parts, rate, case
 
 
@@ -81,7 +83,14 @@ def test_report_displacements_profiles_and_discharge(tmp_path):
     # the armour moved up by 0.2 m and 1 m downstream: material was deposited, none eroded upstream of it
     assert s["profile"]["deposited_area"] > 0.0
     rep = out / "report"
-    for name in ("levels.png", "discharge.png", "displacement.png", "profile.png", "side_t000.00.png",
+    # the caisson: the probes per metre of the slice, beside the estimate from the levels 20.5 m / 8 m
+    c = s["caisson"]
+    assert c["levels"]["sea_final"] == pytest.approx(20.5) and c["levels"]["harbour_final"] == pytest.approx(8.0)
+    assert c["force_x"]["final"] == pytest.approx(1.8e6 / width)
+    assert c["moment_y"]["mean_second_half"] == pytest.approx(5e6 * np.mean(np.linspace(0.0, 1.8, 61)[30:]) / width)
+    assert c["uplift"]["final"] == pytest.approx(0.54e6 / width)
+    assert c["force_x"]["estimate_final"] == pytest.approx(9810.0 * (146.625 - 18.0))
+    for name in ("levels.png", "discharge.png", "caisson.png", "displacement.png", "profile.png", "side_t000.00.png",
                  "top_t001.80.png", "stones.csv", "summary.json"):
         assert (rep / name).stat().st_size > 500, name
     rows = (rep / "stones.csv").read_text().splitlines()
@@ -106,3 +115,19 @@ def test_discharge_is_the_mass_rate_per_width():
     tq, q = discharge(t, m, 1000.0, 2.0)
     assert tq == pytest.approx([0.5, 1.5, 3.0])
     assert q == pytest.approx([0.5, 1.0, 0.0])
+
+
+def test_caisson_estimate_by_hand():
+    # caisson x 10..22 m, base 2 m, crown 13.5 m, moments about its harbour heel (22, 2): sea 20.5 m
+    # stands above the crown, the harbour at 8 m
+    rg = 9810.0
+    e = caisson_estimate(np.array([20.5, 1.0]), np.array([8.0, 1.0]), (10.0, 22.0, 2.0, 13.5), (22.0, 2.0), rg)
+    face_sea = 11.5 * (20.5 - 0.5 * (2.0 + 13.5))  # the whole face, pressure rg (20.5 - z)
+    arm_sea = 18.5 * 11.5**2 / 2 - 11.5**3 / 3  # integral of (20.5 - z)(z - 2) over the face
+    uplift = 0.5 * (18.5 + 6.0) * 12.0  # linear from rg 18.5 at the seaward toe to rg 6 at the heel
+    arm_uplift = 12.0**2 * (18.5 / 3 + 6.0 / 6)  # its moment about the heel
+    assert e["force_x"][0] == pytest.approx(rg * (face_sea - 6.0**2 / 2))
+    assert e["moment_y"][0] == pytest.approx(rg * (arm_sea - 6.0**3 / 6 + arm_uplift))
+    assert e["uplift"][0] == pytest.approx(rg * uplift)
+    # both levels below the base: no load
+    assert e["force_x"][1] == 0.0 and e["moment_y"][1] == 0.0 and e["uplift"][1] == 0.0

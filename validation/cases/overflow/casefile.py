@@ -121,20 +121,33 @@ rotations = {_rows(packing.rotations[group])}
 
 # ---- the coupled case --------------------------------------------------------------------------
 
-def probes(g: Overflow) -> list[tuple[str, str, tuple]]:
-    """(name, type, point) of the gauges; water_height feet stand dp above the stones."""
+def probes(g: Overflow) -> list[tuple[str, str, tuple, dict]]:
+    """(name, type, point, other keys) of the gauges; water_height feet stand dp above the stones.
+
+    The caisson's probes come last: the water levels 1.5 dp off its two faces, the force and
+    moment on the whole caisson about its harbour-side heel (M_y > 0 tips it landward), the
+    force on its base layers (the uplift) and the pressure up its seaward face, dp off it."""
     w2 = 0.5 * g.width
     x_up = g.x_toe_sea + 1.0
     x_arm = g.x_armour[0] + 0.5 * g.armour_crest
     x_down = 0.5 * (g.x_toe_harbour + g.x_weir)
     c0, c1 = g.x_caisson
+    zb, dp = g.mound_height, g.dp
+    x_sea, x_harbour = c0 - 1.5 * dp, c1 + 1.5 * dp
     return [
-        ("h_upstream", "water_height", (x_up, w2, float(g.mound_surface(x_up)) + g.dp)),
-        ("h_crown", "water_height", (0.5 * (c0 + c1), w2, g.crown + 0.1)),
-        ("h_armour", "water_height", (x_arm, w2, float(g.armour_surface(x_arm)) + g.dp)),
-        ("h_downstream", "water_height", (x_down, w2, g.dp)),
-        ("p_mound_sea", "pressure", (c0 + 1.0, w2, 0.5 * g.mound_height)),
-        ("p_mound_harbour", "pressure", (c1 - 1.0, w2, 0.5 * g.mound_height)),
+        ("h_upstream", "water_height", (x_up, w2, float(g.mound_surface(x_up)) + dp), {}),
+        ("h_crown", "water_height", (0.5 * (c0 + c1), w2, g.crown + 0.1), {}),
+        ("h_armour", "water_height", (x_arm, w2, float(g.armour_surface(x_arm)) + dp), {}),
+        ("h_downstream", "water_height", (x_down, w2, dp), {}),
+        ("p_mound_sea", "pressure", (c0 + 1.0, w2, 0.5 * g.mound_height), {}),
+        ("p_mound_harbour", "pressure", (c1 - 1.0, w2, 0.5 * g.mound_height), {}),
+        ("h_caisson_sea", "water_height", (x_sea, w2, float(g.mound_surface(x_sea)) + dp), {}),
+        ("h_caisson_harbour", "water_height", (x_harbour, w2, float(g.armour_surface(x_harbour)) + dp), {}),
+        ("caisson", "force", (c1, w2, zb), {"wall": "caisson"}),
+        ("caisson_base", "force", (c1, w2, zb), {"wall": "caisson", "min": (c0, 0.0, zb),
+                                                  "max": (c1, g.width, zb + 3 * dp)}),
+        ("p_caisson_sea", "pressure_line", (c0 - dp, w2, zb + 0.5 * dp),
+         {"end": (c0 - dp, w2, g.crown - 0.5 * dp), "count": 12}),
     ]
 
 
@@ -343,11 +356,20 @@ inflow_max = {_vec(in_hi)}
 """
 
 
+def _probe_table(name: str, kind: str, point, extra: dict) -> str:
+    text = f'[[probes]]\nname = "{name}"\ntype = "{kind}"\npoint = {_vec(point)}\n'
+    for k, v in extra.items():
+        text += f"{k} = " + (f'"{v}"' if isinstance(v, str) else _vec(v) if isinstance(v, tuple) else f"{v}") + "\n"
+    return text
+
+
 def _gauges(g: Overflow) -> str:
     """The [[probes]] tables with the comment that says how to read them."""
-    probe_text = "\n".join(f'[[probes]]\nname = "{n}"\ntype = "{t}"\npoint = {_vec(p)}\n' for n, t, p in probes(g))
+    probe_text = "\n".join(_probe_table(*p) for p in probes(g))
     return f"""# Gauges: water_height measures the surface height above the gauge foot (level = foot z +
-# value); the pressures sit in the mound under the caisson's two edges (seepage head).
+# value); the pressures sit in the mound under the caisson's two edges (seepage head). The
+# caisson: levels off both faces, its force and moment about the harbour-side heel (N, N m on
+# the slice), the force on its base layers (uplift) and the pressure up its seaward face.
 {probe_text}
 """
 

@@ -5,9 +5,12 @@
 
 writes into OUT_DIR/report/: side_tX.png and top_tX.png (water shaded by speed, stones
 coloured by group), levels.png (gauges, as water-surface elevations), discharge.png
-(overflow discharge per metre of breakwater from the pump's recycled mass), displacement.png
-(per-stone downstream displacement against initial position), profile.png (highest stone
-surface along the flume, first and last frame), stones.csv (per stone) and summary.json.
+(overflow discharge per metre of breakwater from the pump's recycled mass), caisson.png (the
+caisson's horizontal force, overturning moment about its harbour heel and uplift per metre,
+from its force probes, beside the hydrostatic estimate from the levels off its two faces),
+displacement.png (per-stone downstream displacement against initial position), profile.png
+(highest stone surface along the flume, first and last frame), stones.csv (per stone) and
+summary.json.
 ``--compare`` adds compare.png and compare.json for the two models.
 """
 from __future__ import annotations
@@ -166,6 +169,8 @@ def make_report(out_dir: Path, times: list[float] | None = None) -> dict:
     summary.update(_levels_plot(s, info, rep))
     if "recycled_mass_0" in s:
         summary.update(_discharge_plot(s, info, rep))
+    if "caisson_fx" in s:
+        summary.update(_caisson_plot(s, info, rep))
     _displacement_plot(disp, info["group_names"], t0, t1, rep)
     summary["profile"] = _profile_plot(first["dem"], last["dem"], t0, t1, rep)
     summary["images"] = [p.name for p in images]
@@ -295,6 +300,10 @@ def main(argv=None) -> int:
     for name, g in summary["groups"].items():
         print(f"{name}: {g['stones']} stones, {100 * g['fraction_moved']:.1f} % moved > 1 diameter "
               f"({g['diameter']:.2f} m), mean downstream displacement {g['mean_downstream']:.3f} m")
+    for key, c in summary.get("caisson", {}).items():
+        if key != "levels":
+            print(f"caisson {key}: final {c['final']:.4g} per metre (hydrostatic estimate {c['estimate_final']:.4g}), "
+                  f"second-half mean {c['mean_second_half']:.4g} ({c['estimate_mean_second_half']:.4g})")
     if args.compare:
         res = compare(args.out_dir, args.compare)
         for model, r in res.items():
@@ -307,3 +316,82 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+# ---- the caisson: force, moment and uplift beside the hydrostatic (Goda-type) estimate ----------------
+
+def _simpson(f, a: float, b: float) -> np.ndarray:
+    """Integral of f over [a, b]; exact for the quadratics integrated here (a, b may be arrays)."""
+    return (b - a) / 6.0 * (f(a) + 4.0 * f(0.5 * (a + b)) + f(b))
+
+
+def face_load(level: np.ndarray, z_base: float, z_top: float, z_ref: float, rho_g: float):
+    """Hydrostatic force (N/m) of water standing at ``level`` on a vertical face from z_base to
+    z_top, and its moment (N m/m) about the height z_ref (force times lever z - z_ref)."""
+    level = np.asarray(level, dtype=float)
+    top = np.clip(level, z_base, z_top)
+    force = _simpson(lambda z: rho_g * (level - z), z_base, top)
+    moment = _simpson(lambda z: rho_g * (level - z) * (z - z_ref), z_base, top)
+    return force, moment
+
+
+def caisson_estimate(sea: np.ndarray, harbour: np.ndarray, box, ref, rho_g: float) -> dict[str, np.ndarray]:
+    """Hydrostatic (Goda-type) load per metre on a caisson [x0, x1] x [z_base, z_top] (``box`` =
+    (x0, x1, z_base, z_top)) from the water levels off its seaward and harbour faces: each face's
+    hydrostatic pressure up to the crown, and an uplift under the base linear from the seaward
+    base pressure to the harbour one. Moments about ``ref`` = (x, z) (M_y = r_z F_x - r_x F_z, so
+    > 0 tips the caisson landward about its harbour heel). Dynamic pressures and the overflow's
+    weight on the crown are left out."""
+    x0, x1, zb, zc = box
+    xr, zr = ref
+    f_sea, m_sea = face_load(sea, zb, zc, zr, rho_g)
+    f_hb, m_hb = face_load(harbour, zb, zc, zr, rho_g)
+    p0, p1 = rho_g * np.maximum(np.asarray(sea) - zb, 0.0), rho_g * np.maximum(np.asarray(harbour) - zb, 0.0)
+    uplift = 0.5 * (p0 + p1) * (x1 - x0)
+    p_at = lambda x: p0 + (p1 - p0) * (x - x0) / (x1 - x0)  # noqa: E731
+    m_up = _simpson(lambda x: -(x - xr) * p_at(x), x0, x1)
+    return {"force_x": f_sea - f_hb, "moment_y": m_sea - m_hb + m_up, "uplift": uplift}
+
+
+def caisson_loads(s: dict, info: dict) -> dict:
+    """The caisson's probes per metre of breakwater against time (N/m, N m/m), the estimate from
+    the levels off its faces, and the levels themselves (m)."""
+    case, w = info["case"], info["width"]
+    pr = info["probes"]
+    wall = next(x for x in case.walls if x.name == pr["caisson"].wall)
+    lv = levels(s, info)
+    ref = pr["caisson"].point
+    est = caisson_estimate(lv["h_caisson_sea"], lv["h_caisson_harbour"],
+                           (wall.min[0], wall.max[0], wall.min[2], wall.max[2]), (ref[0], ref[2]),
+                           info["rho"] * -case.physics.gravity[2])
+    probe = {"force_x": s["caisson_fx"] / w, "moment_y": s["caisson_my"] / w, "force_z": s["caisson_fz"] / w}
+    if "caisson_base_fz" in s:
+        probe["uplift"] = s["caisson_base_fz"] / w
+    return {"probe": probe, "estimate": est, "sea": lv["h_caisson_sea"], "harbour": lv["h_caisson_harbour"]}
+
+
+def _caisson_plot(s: dict, info: dict, rep: Path) -> dict:
+    """caisson.png (force, overturning moment, uplift per metre against time, each beside its
+    hydrostatic estimate); returns their final and second-half mean values."""
+    plt = _plt()
+    loads = caisson_loads(s, info)
+    rows = [("force_x", "horizontal force (kN/m)", 1e-3), ("moment_y", "overturning moment\nabout the heel (kN m/m)", 1e-3),
+            ("uplift", "uplift on the base (kN/m)", 1e-3)]
+    rows = [r for r in rows if r[0] in loads["probe"]]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 2.4 * len(rows)), sharex=True)
+    out = {"levels": {"sea_final": float(loads["sea"][-1]), "harbour_final": float(loads["harbour"][-1])}}
+    for ax, (key, label, scale) in zip(np.atleast_1d(axes), rows):
+        got, est = loads["probe"][key], loads["estimate"][key]
+        ax.plot(s["time"], scale * got, label="SPH (force probe)")
+        ax.plot(s["time"], scale * est, "--", label="hydrostatic estimate from the levels")
+        ax.set_ylabel(label, fontsize=8)
+        half = len(got) // 2
+        out[key] = {"final": float(got[-1]), "estimate_final": float(est[-1]),
+                    "mean_second_half": float(np.mean(got[half:])), "estimate_mean_second_half": float(np.mean(est[half:]))}
+    np.atleast_1d(axes)[0].legend(fontsize=7)
+    np.atleast_1d(axes)[0].set_title("caisson, per metre of breakwater")
+    np.atleast_1d(axes)[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(rep / "caisson.png", dpi=110)
+    plt.close(fig)
+    return {"caisson": out}
