@@ -289,35 +289,6 @@ def compare(perm_dir: Path, imp_dir: Path, out: Path | None = None) -> dict:
     return result
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sphdem.validation.cases.overflow.report",
-                                 description="images, levels, discharge and stone displacements of an overflow run")
-    ap.add_argument("out_dir", type=Path)
-    ap.add_argument("--times", type=float, nargs="*", default=None, help="image times (s); default: every frame")
-    ap.add_argument("--compare", type=Path, default=None, help="run folder of the other (impermeable) model")
-    args = ap.parse_args(argv)
-    summary = make_report(args.out_dir, args.times)
-    for name, g in summary["groups"].items():
-        print(f"{name}: {g['stones']} stones, {100 * g['fraction_moved']:.1f} % moved > 1 diameter "
-              f"({g['diameter']:.2f} m), mean downstream displacement {g['mean_downstream']:.3f} m")
-    for key, c in summary.get("caisson", {}).items():
-        if key != "levels":
-            print(f"caisson {key}: final {c['final']:.4g} per metre (hydrostatic estimate {c['estimate_final']:.4g}), "
-                  f"second-half mean {c['mean_second_half']:.4g} ({c['estimate_mean_second_half']:.4g})")
-    if args.compare:
-        res = compare(args.out_dir, args.compare)
-        for model, r in res.items():
-            for name, g in r["groups"].items():
-                print(f"{model:12s} {name:7s} moved > 1 D: {100 * g['fraction_moved']:5.1f} %, mean downstream "
-                      f"{g['mean_downstream']:+.3f} m; eroded area {r['eroded_area']:.2f} m^2")
-    print(f"report: {args.out_dir / 'report'}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
-
-
 # ---- the caisson: force, moment and uplift beside the hydrostatic (Goda-type) estimate ----------------
 
 def _simpson(f, a: float, b: float) -> np.ndarray:
@@ -395,3 +366,33 @@ def _caisson_plot(s: dict, info: dict, rep: Path) -> dict:
     fig.savefig(rep / "caisson.png", dpi=110)
     plt.close(fig)
     return {"caisson": out}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sphdem.validation.cases.overflow.report",
+                                 description="images, levels, discharge and stone displacements of an overflow run")
+    ap.add_argument("out_dir", type=Path)
+    ap.add_argument("--times", type=float, nargs="*", default=None, help="image times (s); default: every frame")
+    ap.add_argument("--compare", type=Path, default=None, help="run folder of the other (impermeable) model")
+    args = ap.parse_args(argv)
+    summary = make_report(args.out_dir, args.times)
+    for name, g in summary["groups"].items():
+        print(f"{name}: {g['stones']} stones, {100 * g['fraction_moved']:.1f} % moved > 1 diameter "
+              f"({g['diameter']:.2f} m), mean downstream displacement {g['mean_downstream']:.3f} m")
+    for key, c in summary.get("caisson", {}).items():
+        if key != "levels":
+            print(f"caisson {key}: final {c['final']:.4g} per metre (hydrostatic estimate {c['estimate_final']:.4g}), "
+                  f"second-half mean {c['mean_second_half']:.4g} ({c['estimate_mean_second_half']:.4g})")
+    if args.compare:
+        res = compare(args.out_dir, args.compare)
+        for model, r in res.items():
+            for name, g in r["groups"].items():
+                print(f"{model:12s} {name:7s} moved > 1 D: {100 * g['fraction_moved']:5.1f} %, mean downstream "
+                      f"{g['mean_downstream']:+.3f} m; eroded area {r['eroded_area']:.2f} m^2")
+    print(f"report: {args.out_dir / 'report'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
