@@ -93,3 +93,40 @@ def test_bad_probes_name_their_key(probe, key):
     with pytest.raises(CaseError) as e:
         FluidSimulation(_case_with_probe(probe), "cpu")
     assert e.value.key == key
+
+
+def test_sphere_sums_on_the_device_match_numpy():
+    import warp as wp
+
+    from sphdem.adapters.warp_sph import kernels_probes as kp
+
+    rng = np.random.default_rng(3)
+    v, f = rng.normal(size=(500, 3)).astype(np.float32), rng.normal(size=(500, 3)).astype(np.float32)
+    m = rng.uniform(0.1, 2.0, 500)
+    out = wp.zeros(4, dtype=wp.float64, device="cpu")
+    wp.launch(kp.sphere_sums, dim=500, inputs=[wp.array(v, dtype=wp.vec3), wp.array(m, dtype=wp.float64),
+                                               wp.array(f, dtype=wp.vec3)], outputs=[out], device="cpu")
+    vd = v.astype(np.float64)
+    want = [0.5 * np.sum(m * np.einsum("ij,ij->i", vd, vd)), *f.astype(np.float64).sum(axis=0)]
+    assert out.numpy() == pytest.approx(want, rel=1e-6, abs=1e-9)
+
+
+def test_coupled_probe_columns_sum_the_spheres(tmp_path):
+    from sphdem.case import load as load_case
+    from sphdem.couplers.simulation import CoupledSimulation
+    from sphdem.validation.runs import variant
+
+    path = Path(__file__).resolve().parents[2] / "validation" / "cases" / "coupled_settling" / "case.toml"
+    case = variant(load_case(path), coupling={"settle_time": 0.0})
+    sim = CoupledSimulation(case, "cpu", tmp_path)
+    try:
+        sim.advance(20 * case.sph.dt)
+        v = dict(zip(sim.probe_columns(), sim.probe_values()))
+        u = sim.dem.velocities().numpy().astype(np.float64)
+        force = sim.coupler.force.numpy()[: sim.dem.n].astype(np.float64).sum(axis=0)
+        assert v["dem_kinetic_energy"] == pytest.approx(0.5 * np.sum(sim.sphere_mass * np.einsum("ij,ij->i", u, u)),
+                                                        rel=1e-6)
+        assert [v["fluid_force_x"], v["fluid_force_y"], v["fluid_force_z"]] == pytest.approx(force, rel=1e-6, abs=1e-12)
+        assert v["dem_kinetic_energy"] > 0.0
+    finally:
+        sim.close()
