@@ -1,5 +1,7 @@
 """Warp kernels of the probes: kernel interpolation at points, surge-front extent, the fluid's
 force on a wall (the interaction pass's own pair terms), and the sums of the energy columns."""
+from dataclasses import replace
+
 import warp as wp
 
 from sphdem.adapters.fluid_solver import FLUID, WALL
@@ -119,7 +121,10 @@ _FORCE_KERNELS = {}
 
 
 def wall_force_kernel(options: PassOptions):
-    """The force probes' kernel for the interaction pass of ``options`` (built once, then cached)."""
+    """The force probes' kernel for the interaction pass of ``options`` (built once, then cached).
+    It walks the cells from each wall particle whether or not the pass reads a neighbour list:
+    both find every pair within the support, so the pairs are the pass's."""
+    options = replace(options, listed=False)
     if options not in _FORCE_KERNELS:
         _FORCE_KERNELS[options] = _build_wall_force(options)
     return _FORCE_KERNELS[options]

@@ -41,9 +41,17 @@ def test_hydrostatic_force_and_moment_on_a_tank_wall(tank):
     assert p[:-1] == pytest.approx(RHO * G * (H - z[:-1]), rel=0.01)
 
 
-def test_wall_force_is_the_reaction_of_what_the_fluid_feels_from_the_walls(tank):
+@pytest.mark.parametrize("listed", [False, True])
+def test_wall_force_is_the_reaction_of_what_the_fluid_feels_from_the_walls(tank, listed):
     # sum over the fluid of m (a - g) = the walls' pressure and viscous pull on it (the fluid's own
-    # pairs cancel): minus the tank's force, when both come from one packed state
+    # pairs cancel): minus the tank's force, when both come from one packed state; also where the
+    # pass reads a neighbour list (the probe walks the cells: the same pairs)
+    if listed:
+        from sphdem.validation.runs import variant
+
+        tank = FluidSimulation(variant(load(EXAMPLE), sph={"neighbour_search": "list", "sort_skin": 0.1}), "cpu")
+        tank.advance(0.05)
+        assert tank.solver.neighbour_list is not None
     s = tank.solver
     s.interact(0)
     kind = s.state.kind.numpy()
