@@ -229,7 +229,8 @@ class Probe:
     """
 
     name: str = key(doc="column name in probes.csv (the stem of the columns of a pressure_line or force)")
-    type: Literal["pressure", "water_height", "front", "pressure_line", "force"] = key(doc="what is measured")
+    type: Literal["pressure", "water_height", "front", "pressure_line", "force"] = key(
+        doc="what is measured (docs/output.md lists the columns of each type)")
     point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point; "
                           "pressure_line: the first end; force: the point the moment is taken about", unit="m")
     axis: Axis = key("x", doc="front: direction of travel")

@@ -138,3 +138,17 @@ def test_coupled_probe_columns_sum_the_spheres(tmp_path):
         assert v["dem_kinetic_energy"] > 0.0
     finally:
         sim.close()
+
+
+def test_force_on_an_stl_wall_carries_the_water(tmp_path):
+    # the hydrostatic column over the floor of a mesh wall (validation/cases/hydrostatic/quick_stl.toml):
+    # at rest the mesh carries the water's weight
+    src = Path(__file__).resolve().parents[2] / "validation" / "cases" / "hydrostatic" / "quick_stl.toml"
+    text = src.read_text().replace('type = "stl"\n', 'type = "stl"\nname = "box"\n', 1)
+    text += '\n[[probes]]\nname = "box"\ntype = "force"\nwall = "box"\npoint = [0.045, 0.045, 0.0]\n'
+    sim = FluidSimulation(loads(text, str(src)), "cpu")
+    sim.advance(0.02)
+    v = dict(zip(sim.probe_columns(), sim.probe_values()))
+    weight = RHO * G * 0.09 * 0.09 * 0.2
+    assert v["box_fz"] == pytest.approx(-weight, rel=0.01)
+    assert abs(v["box_fx"]) < 1e-3 * weight and abs(v["box_fy"]) < 1e-3 * weight
