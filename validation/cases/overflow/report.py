@@ -319,8 +319,11 @@ def caisson_estimate(sea: np.ndarray, harbour: np.ndarray, box, ref, rho_g: floa
     f_hb, m_hb = face_load(harbour, zb, zc, zr, rho_g)
     p0, p1 = rho_g * np.maximum(np.asarray(sea) - zb, 0.0), rho_g * np.maximum(np.asarray(harbour) - zb, 0.0)
     uplift = 0.5 * (p0 + p1) * (x1 - x0)
-    p_at = lambda x: p0 + (p1 - p0) * (x - x0) / (x1 - x0)  # noqa: E731
-    m_up = _simpson(lambda x: -(x - xr) * p_at(x), x0, x1)
+
+    def lever_times_uplift(x):  # the uplift pressure at x, linear between the toe and the heel
+        return -(x - xr) * (p0 + (p1 - p0) * (x - x0) / (x1 - x0))
+
+    m_up = _simpson(lever_times_uplift, x0, x1)
     return {"force_x": f_sea - f_hb, "moment_y": m_sea - m_hb + m_up, "uplift": uplift}
 
 
@@ -346,7 +349,8 @@ def _caisson_plot(s: dict, info: dict, rep: Path) -> dict:
     hydrostatic estimate); returns their final and second-half mean values."""
     plt = _plt()
     loads = caisson_loads(s, info)
-    rows = [("force_x", "horizontal force (kN/m)", 1e-3), ("moment_y", "overturning moment\nabout the heel (kN m/m)", 1e-3),
+    rows = [("force_x", "horizontal force (kN/m)", 1e-3),
+            ("moment_y", "overturning moment\nabout the heel (kN m/m)", 1e-3),
             ("uplift", "uplift on the base (kN/m)", 1e-3)]
     rows = [r for r in rows if r[0] in loads["probe"]]
     fig, axes = plt.subplots(len(rows), 1, figsize=(7, 2.4 * len(rows)), sharex=True)
@@ -358,7 +362,8 @@ def _caisson_plot(s: dict, info: dict, rep: Path) -> dict:
         ax.set_ylabel(label, fontsize=8)
         half = len(got) // 2
         out[key] = {"final": float(got[-1]), "estimate_final": float(est[-1]),
-                    "mean_second_half": float(np.mean(got[half:])), "estimate_mean_second_half": float(np.mean(est[half:]))}
+                    "mean_second_half": float(np.mean(got[half:])),
+                    "estimate_mean_second_half": float(np.mean(est[half:]))}
     np.atleast_1d(axes)[0].legend(fontsize=7)
     np.atleast_1d(axes)[0].set_title("caisson, per metre of breakwater")
     np.atleast_1d(axes)[-1].set_xlabel("t (s)")
