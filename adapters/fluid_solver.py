@@ -31,12 +31,16 @@ class ParticleKind(enum.IntEnum):
     FLUID = 0  #: its forces
     WALL = 1  #: its wall's prescribed motion
     PINNED = 2  #: the DEM sphere it sits on (impermeable coupling); it feels the fluid's forces
+    #: nothing: out of the run (it left the domain with ``[domain].on_exit = "remove"``, or its wall's
+    #: ``remove_at`` came); its row stays, in no cell of the neighbour search, skipped by every kernel
+    REMOVED = 3
 
 
 #: the kinds as Warp constants, for kernels
 FLUID = wp.constant(int(ParticleKind.FLUID))
 WALL = wp.constant(int(ParticleKind.WALL))
 PINNED = wp.constant(int(ParticleKind.PINNED))
+REMOVED = wp.constant(int(ParticleKind.REMOVED))
 
 
 @dataclass(frozen=True)

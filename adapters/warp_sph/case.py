@@ -32,12 +32,17 @@ def check_velocity_history(path: str, table: list[list[float]]) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class Domain:
-    """The box the simulation lives in; a particle leaving it stops the run (unless periodic)."""
+    """The box the simulation lives in; a fluid particle leaving it stops the run or is removed
+    (``on_exit``), except across periodic axes."""
 
     min: Vec3 = key(doc="lower corner", unit="m")
     max: Vec3 = key(doc="upper corner", unit="m")
     periodic: list[Axis] = key([], doc="axes along which the domain wraps around; each such extent must "
                                        "be at least three kernel supports and a whole number of dp")
+    on_exit: Literal["stop", "remove"] = key(
+        "stop", doc="a fluid particle leaving the domain: stop = the run stops (exit code 3, a closed tank "
+        "loses no water); remove = the particle leaves the run and is counted per face, in the log, run.json "
+        "and probes.csv (an open flume, a splash over a wall; docs/sph.md)")
 
     def validate(self, path):
         _check_box(path, self.min, self.max)
@@ -153,6 +158,9 @@ class Wall:
     velocity_history: list[list[float]] = key(
         [], doc="prescribed motion: rows [t, vx, vy, vz], linear in between, held outside; empty = fixed",
         unit="s, m/s")
+    remove_at: float | None = key(None, doc="time at which the wall's particles leave the run at once (a "
+                                  "gate released; 0 = at the start, after any relaxation), at the step "
+                                  "boundary nearest to it; unset = never", unit="s", check=non_negative)
 
     def validate(self, path):
         if self.type in ("tank", "block"):

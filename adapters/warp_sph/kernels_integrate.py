@@ -5,7 +5,7 @@ without host synchronisation; the host reads them only every ``sync_every`` step
 """
 import warp as wp
 
-from sphdem.adapters.fluid_solver import FLUID, PINNED, WALL
+from sphdem.adapters.fluid_solver import FLUID, PINNED, REMOVED, WALL
 
 from .constants import SphConstants
 from .laws import piecewise_linear_velocity, tait_pressure
@@ -21,11 +21,26 @@ MAX_BAD = wp.constant(16)
 
 @wp.struct
 class Motion:
-    """Prescribed velocity histories of moving walls: rows (t, vx, vy, vz) per body."""
+    """Prescribed velocity histories of moving walls: rows (t, vx, vy, vz) per body; the time each
+    body's particles are removed at (inf: never); ``held`` != 0 holds every wall where it is (a
+    relaxation before t = 0)."""
 
     table: wp.array(dtype=wp.vec4)
     start: wp.array(dtype=wp.int32)
     count: wp.array(dtype=wp.int32)
+    remove_at: wp.array(dtype=wp.float64)
+    held: int
+
+
+@wp.struct
+class Exits:
+    """What becomes of a fluid particle leaving the domain: ``remove`` = 0 stops the run, else it
+    is removed and counted per face (-x, +x, -y, +y, -z, +z); ``due`` (the solver's sort flag) is
+    raised so that the next step's sort takes it out of the cells."""
+
+    remove: int
+    count: wp.array(dtype=wp.int32)
+    due: wp.array(dtype=wp.int32)
 
 
 @wp.struct
@@ -54,7 +69,7 @@ class Faults:
 
 @wp.func
 def wall_velocity(motion: Motion, body: int, t: float):
-    if body < 0:
+    if body < 0 or motion.held != 0:
         return wp.vec3(0.0, 0.0, 0.0)
     return piecewise_linear_velocity(motion.table, motion.start[body], motion.count[body], t)
 
@@ -87,12 +102,15 @@ def report(faults: Faults, pid: int, why: int, x: wp.vec3, rho: float, t: wp.flo
 
 @wp.func
 def check_and_wrap(pid: int, x: wp.vec3, v: wp.vec3, rho: float, c: SphConstants, periodic: wp.vec3i,
-                   faults: Faults, t: wp.float64):
-    """Wrap x on periodic axes; report NaN, escape from the domain, or density out of bounds."""
+                   faults: Faults, t: wp.float64, exits: Exits):
+    """(x wrapped on periodic axes, -1), or (x, face 0..5) for a particle that left the domain and
+    is removed (the first face beyond which it lies, in x, y, z order); reports NaN, density out
+    of bounds, and an escape where escaped particles stop the run."""
     if wp.isnan(x) or wp.isnan(v) or wp.isnan(rho):
         report(faults, pid, BAD_NAN, x, rho, t)
-        return x
+        return x, -1
     y = x
+    face = int(-1)
     for k in range(3):
         lo = c.domain_lo[k]
         hi = c.domain_hi[k]
@@ -100,10 +118,20 @@ def check_and_wrap(pid: int, x: wp.vec3, v: wp.vec3, rho: float, c: SphConstants
             L = hi - lo
             y[k] = y[k] - L * wp.floor((y[k] - lo) / L)
         elif y[k] < lo or y[k] > hi:
-            report(faults, pid, BAD_ESCAPED, x, rho, t)
-    if rho < c.rho_lo or rho > c.rho_hi:
+            if exits.remove == 0:
+                report(faults, pid, BAD_ESCAPED, x, rho, t)
+            elif face < 0:
+                face = 2 * k + int(y[k] > hi)
+    if face < 0 and (rho < c.rho_lo or rho > c.rho_hi):
         report(faults, pid, BAD_DENSITY, x, rho, t)
-    return y
+    return y, face
+
+
+@wp.func
+def count_exit(exits: Exits, face: int):
+    """Count a particle removed through ``face`` and ask for the sort that takes it out of the cells."""
+    wp.atomic_add(exits.count, face, 1)
+    exits.due[0] = 1
 
 
 @wp.func
@@ -174,6 +202,8 @@ def symplectic_predict(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), r
     i = wp.tid()
     half = float(dt[0]) * 0.5
     ka = kind[i]
+    if ka == REMOVED:
+        return
     r = rho[i] + half * drho[i]
     if ka == FLUID:
         vn = v[i]
@@ -199,21 +229,28 @@ def symplectic_correct(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), r
                        acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                        body: wp.array(dtype=wp.int32), motion: Motion, time: wp.array(dtype=wp.float64),
                        dt: wp.array(dtype=wp.float64), c: SphConstants, periodic: wp.vec3i, pumps: Recyclers,
-                       ids: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), faults: Faults):
+                       ids: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), faults: Faults, exits: Exits):
     # full step from t to t + dt with the half-step rates (DualSPHysics' symplectic scheme)
     i = wp.tid()
     step = float(dt[0])
     half = 0.5 * step
     ka = kind[i]
+    if ka == REMOVED:
+        return
     e = -drho[i] / rhoh[i] * step
     r = rho[i] * (2.0 - e) / (2.0 + e)
     if ka == FLUID:
         vn = vh[i] + half * acc[i]
         xn = xh[i] + half * vn
-        xn = check_and_wrap(ids[i], xn, vn, r / eps[i], c, periodic, faults, time[0] + dt[0])
-        xn, vn, moved = pump(xn, vn, pumps)
-        if moved != 0:
-            r = c.rho0 * eps[i]
+        xn, face = check_and_wrap(ids[i], xn, vn, r / eps[i], c, periodic, faults, time[0] + dt[0], exits)
+        if face >= 0:
+            count_exit(exits, face)
+            kind[i] = REMOVED
+            vn = wp.vec3(0.0, 0.0, 0.0)
+        else:
+            xn, vn, moved = pump(xn, vn, pumps)
+            if moved != 0:
+                r = c.rho0 * eps[i]
         x[i] = xn
         v[i] = vn
     else:
@@ -233,12 +270,15 @@ def verlet_update(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: w
                   acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                   body: wp.array(dtype=wp.int32), motion: Motion, time: wp.array(dtype=wp.float64),
                   dt: wp.array(dtype=wp.float64), euler: int, c: SphConstants, periodic: wp.vec3i,
-                  pumps: Recyclers, ids: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), faults: Faults):
+                  pumps: Recyclers, ids: wp.array(dtype=wp.int32), eps: wp.array(dtype=float), faults: Faults,
+                  exits: Exits):
     # Verlet (Monaghan 1989, as in DualSPHysics): leapfrog over two steps, an Euler step every
     # `verlet_correction_every` steps decouples the odd and even sequences
     i = wp.tid()
     step = float(dt[0])
     ka = kind[i]
+    if ka == REMOVED:
+        return
     r0 = rho[i]
     if euler != 0:
         r = r0 + step * drho[i]
@@ -254,12 +294,18 @@ def verlet_update(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), rho: w
         else:
             vn = v_prev[i] + (2.0 * step) * a
         v_prev[i] = v0
-        xn = check_and_wrap(ids[i], xn, vn, r / eps[i], c, periodic, faults, time[0] + dt[0])
-        xn, vn, moved = pump(xn, vn, pumps)
-        if moved != 0:
+        xn, face = check_and_wrap(ids[i], xn, vn, r / eps[i], c, periodic, faults, time[0] + dt[0], exits)
+        if face >= 0:
+            count_exit(exits, face)
+            kind[i] = REMOVED
+            vn = wp.vec3(0.0, 0.0, 0.0)
             v_prev[i] = vn
-            r = c.rho0 * eps[i]
-            rho_prev[i] = r
+        else:
+            xn, vn, moved = pump(xn, vn, pumps)
+            if moved != 0:
+                v_prev[i] = vn
+                r = c.rho0 * eps[i]
+                rho_prev[i] = r
         x[i] = xn
         v[i] = vn
     else:
@@ -279,3 +325,17 @@ def damp_velocity(v: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), fa
     i = wp.tid()
     if kind[i] == FLUID:
         v[i] = factor * v[i]
+
+
+@wp.kernel
+def remove_walls(kind: wp.array(dtype=wp.int32), body: wp.array(dtype=wp.int32), motion: Motion,
+                 time: wp.array(dtype=wp.float64), dt: wp.array(dtype=wp.float64), due: wp.array(dtype=wp.int32)):
+    # at the start of a step: a wall whose remove_at lies within half a step (the last one's) of
+    # the time goes, so it goes at the step boundary nearest remove_at; held walls stay
+    i = wp.tid()
+    b = body[i]
+    if kind[i] != WALL or b < 0 or motion.held != 0:
+        return
+    if time[0] + wp.float64(0.5) * dt[0] >= motion.remove_at[b]:
+        kind[i] = REMOVED
+        due[0] = 1

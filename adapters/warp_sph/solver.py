@@ -10,11 +10,13 @@ steps run without host synchronisation.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import warp as wp
 
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, FluidState, Neighbours, ParticleKind
+from sphdem.adapters.neighbours import kernels_cells as kc
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
 from sphdem.adapters.neighbours.neighbour_list import NeighbourList, list_capacity
 from sphdem.adapters.neighbours.wendland import kernel_constants
@@ -28,6 +30,7 @@ from .kernels_forces import PassOptions, interaction_kernel
 from .parameters import derive
 
 REASONS = {1: "not a number", 2: "left the domain", 3: "density out of bounds"}
+FACES = ("-x", "+x", "-y", "+y", "-z", "+z")  #: the domain's faces, in the order of :meth:`SphSolver.removed`
 
 
 class SphSolver(FluidSolver):
@@ -47,6 +50,7 @@ class SphSolver(FluidSolver):
         self.passes = 2 if self.integrator == "symplectic" else 1
         self.particle_mass = p.mass
         parts = particles if particles is not None else build(case, p)
+        parts, remove_at = self._removable_walls(parts)
         if options.pinned is not None:
             parts = with_pinned(parts, options.pinned.positions, options.pinned.rows, p)
         self.n = parts.n
@@ -59,9 +63,12 @@ class SphSolver(FluidSolver):
         self._work_arrays()
         self._cell_list(reach)
         self.kernel = interaction_kernel(self._pass_options())
-        self.motion = self._motion(parts.motion)
+        self.motion = self._motion(parts.motion, remove_at)
+        #: particles may leave the run (gates removed, escaped fluid removed): sorts keep them out of the cells
+        self.removing = case.domain.on_exit == "remove" or any(math.isfinite(t) for t in remove_at)
         self.pumps = self._pumps(case.recycling)
         self.faults = self._faults()
+        self.exits = self._exits()
         self._clocks()
         self.sort()  # a valid cell list from the start (probes at t = 0)
 
@@ -148,7 +155,28 @@ class SphSolver(FluidSolver):
                            pinned_fluid_only=pinned is not None and pinned.force_from == "fluid",
                            pinned_pressure=pinned.pressure if pinned is not None else "symmetric")
 
-    def _motion(self, rows) -> ki.Motion:
+    def _removable_walls(self, parts):
+        """``parts`` with a body of its own (one without motion) for each fixed wall that has a
+        ``remove_at``, and the time each body's particles are removed (inf: never)."""
+        walls = self.case.walls
+        moving = [i for i, w in enumerate(walls) if w.velocity_history]  # bodies in wall order (geometry)
+        body_of_wall = {w: b for b, w in enumerate(moving)}
+        remove_at = [math.inf] * len(parts.motion)
+        if all(w.remove_at is None for w in walls):
+            return parts, remove_at
+        motion, body = list(parts.motion), parts.body.copy()
+        for i, w in enumerate(walls):
+            if w.remove_at is None:
+                continue
+            if i not in body_of_wall:
+                body_of_wall[i] = len(motion)
+                motion.append([])
+                remove_at.append(math.inf)
+                body[parts.wall == i] = body_of_wall[i]
+            remove_at[body_of_wall[i]] = w.remove_at
+        return replace(parts, body=body, motion=motion), remove_at
+
+    def _motion(self, rows, remove_at) -> ki.Motion:
         m = ki.Motion()
         table, start, count = [], [], []
         for hist in rows:
@@ -159,6 +187,8 @@ class SphSolver(FluidSolver):
         m.table = wp.array(np.array(table or [(0.0, 0.0, 0.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
         m.start = wp.array(np.array(start or [0], dtype=np.int32), dtype=wp.int32, device=d)
         m.count = wp.array(np.array(count or [0], dtype=np.int32), dtype=wp.int32, device=d)
+        m.remove_at = wp.array(np.array(remove_at or [math.inf], dtype=np.float64), dtype=wp.float64, device=d)
+        m.held = 0
         return m
 
     def _pumps(self, zones) -> ki.Recyclers:
@@ -184,6 +214,13 @@ class SphSolver(FluidSolver):
         f.time = wp.zeros(ki.MAX_BAD, dtype=wp.float64, device=d)
         return f
 
+    def _exits(self) -> ki.Exits:
+        e = ki.Exits()
+        e.remove = int(self.case.domain.on_exit == "remove")
+        e.count = wp.zeros(len(FACES), dtype=wp.int32, device=self.device)
+        e.due = self.sort_due  # a removal asks for the sort that takes the particle out of the cells
+        return e
+
     def _clocks(self) -> None:
         d = self.device
         self.stats = wp.zeros(2, dtype=float, device=d)
@@ -207,7 +244,7 @@ class SphSolver(FluidSolver):
         """
         d, s = self.device, self.state
         in_place = in_place or d.is_capturing
-        self.cells.build(s.x, self.n)
+        self._build_cells(s.x)
         for k, a in s.fields().items():
             wp.launch(kg.gather, dim=self.n, inputs=[a, self.cells.perm], outputs=[self._spare[k]], device=d)
             if in_place:
@@ -221,8 +258,25 @@ class SphSolver(FluidSolver):
             wp.launch(kg.assign, dim=self.n, inputs=[s.x], outputs=[self.x_sorted], device=d)
             wp.launch(kg.sorted_now, dim=1, inputs=[self.since_sort, self.sort_due], device=d)
 
+    def _build_cells(self, x: wp.array) -> None:
+        """The cell list of positions ``x``; removed particles sort after every cell (in none)."""
+        c = self.cells
+        if not self.removing:
+            c.build(x, self.n)
+            return
+        c.n = self.n
+        wp.launch(kg.cell_keys_in_play, dim=self.n, inputs=[x, self.state.kind, self.grid, c.ncells],
+                  outputs=[c.keys, c.perm], device=self.device)
+        wp.utils.radix_sort_pairs(c.keys, c.perm, self.n)
+        wp.launch(kc.cell_offsets, dim=c.ncells + 1, inputs=[c.keys, self.n], outputs=[c.offsets], device=self.device)
+
     def sort_if_due(self) -> None:
-        """Every step without a skin; with one, when a particle may leave it or the interval is up."""
+        """Every step without a skin; with one, when a particle may leave it or the interval is up.
+        Walls whose ``remove_at`` has come are removed first."""
+        if self.removing:
+            s = self.state
+            wp.launch(ki.remove_walls, dim=self.n, inputs=[s.kind, s.body, self.motion, self.time_d, self.dt_d],
+                      outputs=[self.sort_due], device=self.device)
         if self.skin <= 0:
             self.sort()
             return
@@ -279,7 +333,7 @@ class SphSolver(FluidSolver):
         wp.launch(ki.symplectic_correct, dim=self.n,
                   inputs=[s.x, s.v, s.rho, self.xh, self.vh, self.rhoh, self.acc, self.drho, s.kind, s.body,
                           self.motion, self.time_d, self.dt_d, self.const, self.periodic_i, self.pumps, s.id, s.eps,
-                          self.faults], device=self.device)
+                          self.faults, self.exits], device=self.device)
 
     def _verlet_update(self) -> None:
         s = self.state
@@ -288,7 +342,7 @@ class SphSolver(FluidSolver):
         wp.launch(ki.verlet_update, dim=self.n,
                   inputs=[s.x, s.v, s.rho, s.v_prev, s.rho_prev, self.acc, self.drho, s.kind, s.body, self.motion,
                           self.time_d, self.dt_d, euler, self.const, self.periodic_i, self.pumps, s.id, s.eps,
-                          self.faults], device=self.device)
+                          self.faults, self.exits], device=self.device)
 
     def advance_clock(self) -> None:
         wp.launch(ki.advance_time, dim=1, inputs=[self.time_d, self.dt_d, self.steps_d], device=self.device)
@@ -363,8 +417,17 @@ class SphSolver(FluidSolver):
         return SimulationAborted(", ".join(reasons), self._time, self._steps, particles, first_time=first,
                                  reports=reports)
 
+    def hold_walls(self, start: float) -> None:
+        """Hold every wall where it is (no motion, no removal) and set the clock to ``start`` (s):
+        the start of a relaxation before t = 0, which :meth:`restart_clock` ends."""
+        self.motion.held = 1
+        self.time_d.fill_(start)
+        self._time = start
+
     def restart_clock(self) -> None:
-        """Time and step count back to zero, fluid at rest (the end of a relaxation)."""
+        """Time and step count back to zero, fluid at rest, walls free to move from t = 0 on (the
+        end of a relaxation)."""
+        self.motion.held = 0
         self.damp(0.0)
         if self.integrator == "verlet":
             self.state.v_prev.assign(self.state.v)
@@ -383,6 +446,10 @@ class SphSolver(FluidSolver):
         out["pressure"] = p.B * ((out["rho"] / out["eps"] / p.rho0) ** p.gamma - 1.0)
         return out
 
+    def removed(self) -> np.ndarray:
+        """Fluid particles removed so far through each face (:data:`FACES`) of the domain."""
+        return self.exits.count.numpy().copy()
+
     def recycled(self) -> np.ndarray:
         """Particles moved by each pump so far."""
         return self.pumps.moved.numpy()[: self.pumps.n].copy()
@@ -396,6 +463,9 @@ class SphSolver(FluidSolver):
         if self.skin > 0:  # the cells were built from these positions, in this order
             arrays["sph_x_sorted"] = self.x_sorted.numpy()
             arrays["sph_since_sort"] = self.since_sort.numpy()
+        if self.removing:  # a removal since the last sort has asked for the next
+            arrays["sph_removed"] = self.exits.count.numpy()
+            arrays["sph_sort_due"] = self.sort_due.numpy()
         meta = {"time": self._time, "steps": self._steps, "verlet_count": self.verlet_count}
         return arrays, meta
 
@@ -405,15 +475,21 @@ class SphSolver(FluidSolver):
         self.dt_d.assign(arrays["sph_dt"])
         self.dt_range.assign(arrays["sph_dt_range"])
         self.pumps.moved.assign(arrays["sph_recycled"])
+        if self.removing:
+            self.exits.count.assign(arrays["sph_removed"])
         if self.skin > 0:
             # the saved order is sorted by the cells of x_sorted: rebuilding from it gives the same
             # offsets and the identity order (stable sort), so the run continues bit for bit
             self.x_sorted.assign(arrays["sph_x_sorted"])
             self.since_sort.assign(arrays["sph_since_sort"])
             self.sort_due.zero_()
-            self.cells.build(self.x_sorted, self.n)
+            self._build_cells(self.x_sorted)
             if self.neighbour_list is not None:  # listed from the same positions, in the same order
                 self.neighbour_list.build(self.x_sorted, self.cells.offsets, self.grid, self.reach)
+        if self.removing:
+            # a particle removed after the last sort lies in no cell now, so that sort's cells are not
+            # those above; the next step re-sorts (as the run did), and nothing reads the cells before
+            self.sort_due.assign(arrays["sph_sort_due"])
         self._time, self._steps = float(meta["time"]), int(meta["steps"])
         self.verlet_count = int(meta["verlet_count"])
         self.time_d.fill_(self._time)
