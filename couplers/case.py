@@ -89,7 +89,9 @@ class Coupling:
                            "the engine is not stepped")
     settle_time: float = key(0.0, doc="relax the fluid around the fixed spheres for this long before t = 0 "
                              "(fluid velocities damped, DEM not stepped), so water inside a bed starts at the "
-                             "number density its porosity needs; time then restarts at 0", unit="s",
+                             "number density its porosity needs; the clock runs from -settle_time to 0, every "
+                             "SPH wall held where it is at t = 0 (its velocity_history and remove_at start at "
+                             "t = 0, so a gate holds back a reservoir until then)", unit="s",
                              check=non_negative)
 
     def overlaps(self, runs_concurrently: bool) -> bool:

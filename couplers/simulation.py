@@ -62,11 +62,13 @@ class CoupledSimulation(FluidSimulation):
 
     def prepare(self) -> None:
         """Fresh runs only (not resumed): relax the fluid around the fixed spheres before t = 0
-        (spheres not stepped, fluid velocities damped), then restart the clock."""
+        (spheres not stepped, fluid velocities damped, every wall held where it is at t = 0, so a
+        gate holds its reservoir), its clock running from -settle_time; then restart it at 0."""
         duration = self.case.coupling.settle_time
         if duration <= 0:
             return
         s, per = self.solver, self.stepper.per
+        s.hold_walls(-duration)
         s.end_steps_at(math.inf)
         steps = int(round(duration / self.dt))
         # damping with a time scale of a tenth of the relaxation: v *= 1 - dt / tau each step
