@@ -49,6 +49,7 @@ class Simulation(Protocol):
     def load_state(self, arrays: dict, meta: dict) -> None: ...
 
     # optional: prepare() -> None, called once before t = 0 of a fresh (not resumed) run
+    # optional: removed() -> {"total": n, face: n, ...} | None, the fluid particles removed so far
 
     def close(self) -> None: ...
 
@@ -196,6 +197,7 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
             series.append(sim.time, sim.probe_values())
 
     progress, advance = _start_progress(sim, t_end, quiet)
+    removals = _Removals(sim, log)
     wall0 = _time.perf_counter()
     steps0 = sim.steps
     try:
@@ -208,6 +210,7 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
                     times.pop(0)
                     if kind == "frame":
                         frames.write(sim.time, sim.steps, sim.frame_blocks())
+                        removals.report(sim.time)
                     elif kind == "probe" and series:
                         series.append(sim.time, sim.probe_values())
                     elif kind == "checkpoint":
@@ -225,9 +228,35 @@ def _loop(case, sim, device, out_dir, ckpt, quiet) -> dict:
         "wall_seconds": wall, "steps_per_second": (sim.steps - steps0) / wall if wall > 0 else None,
         "frames": frames.count, "resumed_from": resume_time,
     }
+    if removals.counts() is not None:
+        summary["removed"] = removals.counts()
+        log(f"removed: {removals.line()}")
     (out_dir / "run.json").write_text(json.dumps(summary, indent=2))
     log(f"done: t = {sim.time:.6g} s, {sim.steps} steps, {wall:.1f} s wall; output in {out_dir}")
     return summary
+
+
+class _Removals:
+    """The fluid particles a run has removed (``[domain].on_exit = "remove"``): a log line at each
+    frame by which more have gone, and the totals for run.json."""
+
+    def __init__(self, sim, log):
+        self.sim, self.log = sim, log
+        self.last = self.counts()
+
+    def counts(self) -> dict | None:
+        return self.sim.removed() if hasattr(self.sim, "removed") else None
+
+    def line(self) -> str:
+        c = self.counts()
+        faces = ", ".join(f"{k} {n}" for k, n in c.items() if k != "total" and n)
+        return f"{c['total']} fluid particle(s)" + (f" ({faces})" if faces else "")
+
+    def report(self, t: float) -> None:
+        now = self.counts()
+        if now is not None and now != self.last:
+            self.log(f"t = {t:.6g} s: removed so far {self.line()}")
+            self.last = now
 
 
 def _restore(sim, ckpt, out_dir: Path, log) -> float:

@@ -7,7 +7,7 @@ from sphdem.adapters.fluid_solver import ParticleKind
 
 from .geometry import pore_water_summary
 from .probes import Probes
-from .solver import SphSolver
+from .solver import FACES, SphSolver
 
 
 class FluidSimulation:
@@ -50,7 +50,7 @@ class FluidSimulation:
     def probe_columns(self) -> list[str]:
         cols = self.probes.columns + ["kinetic_energy", "max_speed"]
         cols += [f"recycled_mass_{i}" for i in range(len(self.case.recycling))]
-        return cols
+        return cols + self.removed_columns()
 
     def probe_values(self) -> list[float]:
         """Probes, fluid kinetic energy (J), fastest fluid particle (m/s), mass moved by each pump (kg)."""
@@ -60,7 +60,25 @@ class FluidSimulation:
         v2 = np.einsum("ij,ij->i", v, v)
         vals += [0.5 * s.params.mass * float(v2.sum()), float(np.sqrt(v2.max())) if len(v2) else 0.0]
         vals += list(s.recycled() * s.params.mass)
-        return vals
+        return vals + self.removed_values()
+
+    def removed(self) -> dict[str, int] | None:
+        """Fluid particles removed so far, in all and through each face that is not periodic
+        (``[domain].on_exit = "remove"``); None where a particle leaving stops the run."""
+        if self.case.domain.on_exit != "remove":
+            return None
+        counts = self.solver.removed()
+        faces = {f: int(n) for f, n in zip(FACES, counts) if f[1] not in self.case.domain.periodic}
+        return {"total": int(counts.sum()), **faces}
+
+    def removed_columns(self) -> list[str]:
+        """probes.csv columns of :meth:`removed`: removed, removed_-x, ... (particles)."""
+        counts = self.removed()
+        return [] if counts is None else ["removed" if k == "total" else f"removed_{k}" for k in counts]
+
+    def removed_values(self) -> list[float]:
+        counts = self.removed()
+        return [] if counts is None else [float(n) for n in counts.values()]
 
     def save_state(self):
         return self.solver.save_state()
