@@ -32,8 +32,7 @@ def check_velocity_history(path: str, table: list[list[float]]) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class Domain:
-    """The box the simulation lives in; a fluid particle leaving it stops the run or is removed
-    (``on_exit``), except across periodic axes."""
+    """The box the simulation lives in; fluid leaving it (unless periodic) stops the run or is removed."""
 
     min: Vec3 = key(doc="lower corner", unit="m")
     max: Vec3 = key(doc="upper corner", unit="m")
