@@ -51,10 +51,12 @@ def test_removed_particles_leave_every_pass_and_are_counted(tmp_path, integrator
         make_simulation(stop, "cpu", tmp_path / "stop").advance(0.16)
 
 
-@pytest.mark.slow(seconds=180)
-@pytest.mark.parametrize("skin", [0.0, 0.1])
-def test_removed_counts_in_the_log_run_json_and_probes_and_resume_bit_for_bit(tmp_path, capsys, skin):
-    case = variant(load(EXAMPLE), sph={"sort_skin": skin})
+@pytest.mark.slow(seconds=90)
+@pytest.mark.parametrize("skin, search", [(0.0, "cells"), (0.1, "cells"), (0.1, "list")])
+def test_removed_counts_in_the_log_run_json_and_probes_and_resume_bit_for_bit(tmp_path, capsys, skin, search):
+    # with a skin the cells (and a list) outlive a step: a removal asks for the next sort, and the
+    # checkpoint carries that request
+    case = variant(load(EXAMPLE), sph={"sort_skin": skin, "neighbour_search": search})
     full, cut = tmp_path / "full", tmp_path / "cut"
     summary = run_case(case, "cpu", full)
     log = capsys.readouterr().out
