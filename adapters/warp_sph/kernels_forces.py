@@ -113,7 +113,7 @@ def interaction_kernel(options: PassOptions):
     return _CACHE[options]
 
 
-def _particle_terms(o: PassOptions):
+def particle_terms(o: PassOptions):
     """What a's pass reads of itself and of a neighbour, specialised for ``o``."""
     porous, volume = o.porous, o.volume_form
 
@@ -155,7 +155,7 @@ def _particle_terms(o: PassOptions):
     return own, other
 
 
-def _pressure_terms(o: PassOptions):
+def pressure_terms(o: PassOptions):
     """The pressure term of a pair and a's pressure acceleration from its sums."""
     volume = o.volume_form
     gradient, relative = o.pinned_pressure == "gradient", o.pinned_pressure == "relative"
@@ -199,7 +199,7 @@ def _pressure_terms(o: PassOptions):
     return add_pressure, pressure_of_sums
 
 
-def _viscous_terms(o: PassOptions):
+def viscous_terms(o: PassOptions):
     """The viscous terms and the density diffusion of a pair."""
     porous, volume = o.porous, o.volume_form
     molteni, fourtakas = o.diffusion == "molteni", o.diffusion == "fourtakas"
@@ -238,7 +238,7 @@ def _viscous_terms(o: PassOptions):
 def _pair_terms(o: PassOptions, add_pressure):
     """Everything pair (a, b) adds to a's sums: continuity, then (where b pushes a) pressure
     (``add_pressure``), viscosity and, between fluid particles, density diffusion."""
-    add_viscous, diffusion = _viscous_terms(o)
+    add_viscous, diffusion = viscous_terms(o)
     volume, diffused = o.volume_form, o.diffusion != "none"
 
     @wp.func
@@ -320,8 +320,8 @@ def _neighbour_terms(o: PassOptions, add_pair, other):
 
 
 def _build(o: PassOptions):
-    own, other = _particle_terms(o)
-    add_pressure, pressure_of_sums = _pressure_terms(o)
+    own, other = particle_terms(o)
+    add_pressure, pressure_of_sums = pressure_terms(o)
     add_neighbour = _neighbour_terms(o, _pair_terms(o, add_pressure), other)
     pieces = 2 if o.periodic else 1
     rows = (2 * o.reach + 1) ** 2 * pieces

@@ -10,9 +10,9 @@ from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value
 
 from .constants import SphConstants
 from .kernels_forces import Other, Own, PassOptions, empty_sums
-from .kernels_forces import _particle_terms as pass_particle_terms
-from .kernels_forces import _pressure_terms as pass_pressure_terms
-from .kernels_forces import _viscous_terms as pass_viscous_terms
+from .kernels_forces import particle_terms as pass_particle_terms  # the pass's own terms
+from .kernels_forces import pressure_terms as pass_pressure_terms
+from .kernels_forces import viscous_terms as pass_viscous_terms
 from .laws import tait_pressure
 
 wp.set_module_options({"enable_backward": False})

@@ -138,11 +138,11 @@ class ForceSampler:
         self.spec = f
         self.wall_of_id = wp.array(np.asarray(s.wall_of_id, dtype=np.int32), device=d)
         self.out = wp.zeros((len(self.probes), 2), dtype=wp.vec3d, device=d)
-        self.kernel = kp.wall_force_kernel(s._pass_options())
+        self.kernel = kp.wall_force_kernel(s.pass_options())
 
     def evaluate(self) -> None:
         s, st = self.solver, self.solver.state
-        mass = st.mass if st.mass is not None else s._no_mass
+        mass = st.mass if st.mass is not None else s.no_mass
         self.out.zero_()
         wp.launch(self.kernel, dim=(s.n, len(self.probes)),
                   inputs=[s.xr, s.vp, st.kind, st.id, self.wall_of_id, s.cells.offsets, s.grid, s.kconst, s.const,

@@ -62,7 +62,7 @@ class SphSolver(FluidSolver):
         self.state = self._initial_state(parts)
         self._work_arrays()
         self._cell_list(reach)
-        self.kernel = interaction_kernel(self._pass_options())
+        self.kernel = interaction_kernel(self.pass_options())
         self.motion = self._motion(parts.motion, remove_at)
         #: particles may leave the run (gates removed, escaped fluid removed): sorts keep them out of the cells
         self.removing = case.domain.on_exit == "remove" or any(math.isfinite(t) for t in remove_at)
@@ -120,7 +120,7 @@ class SphSolver(FluidSolver):
         self.vp = wp.zeros(n, dtype=wp.vec4, device=d)
         self.pass_state = self.xr
         self._spare = {k: wp.empty_like(a) for k, a in self.state.fields().items()}
-        self._no_mass = wp.zeros(1, dtype=float, device=d)  # the pass's mass argument when it reads none
+        self.no_mass = wp.zeros(1, dtype=float, device=d)  # the pass's mass argument when it reads none
         self._no_list = wp.zeros(1, dtype=wp.int32, device=d)  # its neighbour-list arguments over cells
 
     def _cell_list(self, reach: int) -> None:
@@ -145,7 +145,8 @@ class SphSolver(FluidSolver):
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
         self.neighbours = Neighbours(self.grid, self.cells.offsets, reach, self.kconst)
 
-    def _pass_options(self) -> PassOptions:
+    def pass_options(self) -> PassOptions:
+        """The options of the interaction pass (the force probes build their pair terms from the same)."""
         sph, o, pinned = self.case.sph, self.options, self.options.pinned
         return PassOptions(periodic=any(self.periodic), reach=self.reach, diffusion=sph.density_diffusion,
                            listed=self.neighbour_list is not None,
@@ -301,7 +302,7 @@ class SphSolver(FluidSolver):
         restart = int(p == 0 and restart_pressure_sum)
         out = s.acc_pressure_sum if s.acc_pressure_sum is not None else self.acc  # written only when porous
         inv_eps = s.inv_eps if s.inv_eps is not None else s.eps
-        mass = s.mass if s.mass is not None else self._no_mass
+        mass = s.mass if s.mass is not None else self.no_mass
         nl = self.neighbour_list
         listed, count = (nl.listed, nl.count) if nl is not None else (self._no_list, self._no_list)
         wp.launch(self.kernel, dim=self.n,
