@@ -5,7 +5,9 @@ min + (i + 1/2) dp. A tank's layers lie outside its inner box at (k + 1/2) dp, s
 surface is the box itself; a block is a shell of layers inside its box; a plane panel has
 its layers behind the panel (opposite to u x v); an stl wall fills a mesh's solid side
 (mesh_walls.py). Fluid particles closer than 0.75 dp to a
-wall particle are removed, so walls may cut through fluid boxes.
+wall particle are removed, so walls may cut through fluid boxes, and so are those inside a solid
+at any depth (a block's box, an stl wall's solid side): a caisson standing in a fluid box
+displaces its water.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from sphdem.adapters.fluid_solver import ParticleKind
 
-from .mesh_walls import mesh_wall_points
+from .mesh_walls import mesh_solid, mesh_wall_points
 from .parameters import SphParameters, wall_layers
 
 FACES = {"-x": (0, -1), "+x": (0, 1), "-y": (1, -1), "+y": (1, 1), "-z": (2, -1), "+z": (2, 1)}
@@ -39,6 +41,8 @@ class Particles:
     #: per [[fluid]] box with porosity < 1: (box index, fluid particles kept, particles its porosity
     #: asks, bed = index of its porosity among the case's distinct porosities < 1)
     pore_water: list[tuple[int, int, float, int]] = field(default_factory=list)
+    #: per block or stl wall that stands in a [[fluid]] box: (wall index, fluid lattice points inside it)
+    displaced: list[tuple[int, int]] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -233,13 +237,42 @@ def fluid_boxes(case, p: SphParameters, down: np.ndarray):
     return fx, fv, frho, surfaces, pore_water
 
 
-def kept_fluid(fx_all: np.ndarray, wx: np.ndarray, dp: float) -> np.ndarray:
-    """Which fluid particles stay: none within 0.75 dp of a wall particle, and of two closer than
-    dp/2 (overlapping boxes) the first (list a bed's box before the water above it)."""
+def solid_fluid(case, fx_all: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Which fluid points lie inside a solid: strictly inside a block's box (turned by its
+    rotation_z), or on the solid side of an stl wall; and (wall index, points inside it) per wall
+    holding any."""
+    inside, displaced = np.zeros(len(fx_all), dtype=bool), []
+    for i, w in enumerate(case.walls):
+        if w.type == "block":
+            lo, hi = np.asarray(w.min, dtype=float), np.asarray(w.max, dtype=float)
+            q = rotate_about_z(fx_all, 0.5 * (lo + hi), -w.rotation_z) if w.rotation_z else fx_all
+            here = np.all((q > lo) & (q < hi), axis=1)
+        elif w.type == "stl":
+            here = mesh_solid(case, i, fx_all)
+        else:
+            continue
+        if here.any():
+            displaced.append((i, int(np.sum(here))))
+        inside |= here
+    return inside, displaced
+
+
+def displaced_summary(case, displaced: list[tuple[int, int]]) -> str:
+    """One line on the fluid particles the solids standing in [[fluid]] boxes displaced ("" if none)."""
+    names = [f"walls[{i}]" + (f" ({case.walls[i].name})" if case.walls[i].name else "") for i, _ in displaced]
+    return "; ".join(f"{name} displaced {n} fluid particles" for name, (_, n) in zip(names, displaced))
+
+
+def kept_fluid(fx_all: np.ndarray, wx: np.ndarray, dp: float, solid: np.ndarray | None = None) -> np.ndarray:
+    """Which fluid particles stay: none within 0.75 dp of a wall particle nor inside a solid (``solid``,
+    from :func:`solid_fluid`), and of two closer than dp/2 (overlapping boxes) the first (list a bed's
+    box before the water above it)."""
     keep = np.ones(len(fx_all), dtype=bool)
     if len(wx):
         dist, _ = cKDTree(wx).query(fx_all, k=1, distance_upper_bound=0.75 * dp)
         keep = ~np.isfinite(dist)
+    if solid is not None:
+        keep &= ~solid
     tree = cKDTree(fx_all)
     for i, j in sorted(tree.query_pairs(0.5 * dp)):
         if keep[i]:
@@ -255,7 +288,8 @@ def build(case, p: SphParameters) -> Particles:
     wx, w_body, w_wall, motion = wall_particles(case, p.dp, wall_layers(case.sph))
     fx, fv, frho, surfaces, pore_water = fluid_boxes(case, p, down)
     fx_all = np.concatenate(fx)
-    keep = kept_fluid(fx_all, wx, p.dp)
+    solid, displaced = solid_fluid(case, fx_all)
+    keep = kept_fluid(fx_all, wx, p.dp, solid)
     fx_all = fx_all[keep]
     nf, nw = len(fx_all), len(wx)
     kept_box = np.concatenate([np.full(len(q), k) for k, q in enumerate(fx)])[keep]
@@ -277,7 +311,7 @@ def build(case, p: SphParameters) -> Particles:
                              np.full(nw, ParticleKind.WALL, dtype=np.int32)]),
         body=np.concatenate([np.full(nf, -1, dtype=np.int32), w_body]),
         wall=np.concatenate([np.full(nf, -1, dtype=np.int32), w_wall]),
-        motion=motion, pore_water=pore_water, surface=np.concatenate([f_surface, w_surface]),
+        motion=motion, pore_water=pore_water, surface=np.concatenate([f_surface, w_surface]), displaced=displaced,
     )
 
 
@@ -383,4 +417,5 @@ def with_pinned(parts: Particles, positions: np.ndarray, rows: np.ndarray, p: Sp
         body=np.concatenate([parts.body[keep], np.asarray(rows, dtype=np.int32)]),
         wall=np.concatenate([parts.wall[keep], np.full(n, -1, dtype=np.int32)]), motion=parts.motion,
         surface=np.concatenate([parts.surface[keep], surface]),
+        displaced=parts.displaced,
     )

@@ -5,7 +5,7 @@ import numpy as np
 
 from sphdem.adapters.fluid_solver import ParticleKind
 
-from .geometry import pore_water_summary
+from .geometry import displaced_summary, pore_water_summary
 from .probes import Probes
 from .solver import SphSolver
 
@@ -28,9 +28,9 @@ class FluidSimulation:
 
     def describe(self) -> str:
         s = self.solver
-        pores = pore_water_summary(s.pore_water)
+        notes = [note for note in (displaced_summary(self.case, s.displaced), pore_water_summary(s.pore_water)) if note]
         return (f"{self.case.case.name}: {s.n_fluid} fluid + {s.n - s.n_fluid} wall particles on {s.device}, "
-                f"{self.case.sph.integrator} integrator\n  {s.params.summary()}" + (f"\n  {pores}" if pores else ""))
+                f"{self.case.sph.integrator} integrator\n  {s.params.summary()}" + "".join(f"\n  {n}" for n in notes))
 
     def advance(self, until: float) -> None:
         self.solver.advance(until)

@@ -54,6 +54,7 @@ class SphSolver(FluidSolver):
         self.motion_rows = parts.motion
         self.wall_of_id = parts.wall
         self.pore_water = parts.pore_water  #: (box, particles kept, particles asked, bed) per bed box
+        self.displaced = parts.displaced  #: (wall, fluid lattice points inside it) per solid in the water
         self.periodic = tuple(a in case.domain.periodic for a in "xyz")
         self.state = self._initial_state(parts)
         self._work_arrays()
