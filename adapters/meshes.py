@@ -1,4 +1,5 @@
-"""Triangle surface meshes read from files through meshio: STL (ASCII or binary) and OBJ.
+"""Triangle surface meshes read from files through meshio: STL (ASCII or binary), OBJ, PLY (ASCII
+or binary), OFF, legacy VTK and VTU (XML VTK).
 
 The triangles come back as one float64 array (n, 3, 3) in the file's facet order, each
 facet's corners in the file's order. meshio's STL reader merges coincident corners into
@@ -6,13 +7,21 @@ shared points (exact float equality); indexing those points by the cells gives b
 corner bit for bit, except that a negative zero may come back as a positive zero (which
 adding a wall's offset makes positive anyway).
 
-Every way a file can be unusable (missing, unreadable, not of its format, no facets,
-non-triangle cells, non-finite coordinates) is one CaseError naming the case-file key.
+Every way a file can be unusable (missing, unreadable, not of its format, cut short, no facets,
+non-triangle cells, non-finite coordinates) is one CaseError naming the case-file key. meshio's
+readers check little of what they read: a corrupt file surfaces as whichever exception its reader
+meets first (:data:`READ_FAILURES`), and meshio's PLY and OFF readers skip blank lines without end,
+so they read from a file whose ``readline`` raises EOFError at its end (a header cut short, a
+face list short of its count).
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import struct
 import tempfile
+import zlib
 from pathlib import Path
 
 import meshio
@@ -20,9 +29,45 @@ import numpy as np
 
 from sphdem.errors import CaseError
 
+
+class _EndingBinaryFile(io.BufferedReader):
+    """A binary file whose ``readline`` raises EOFError at the end instead of returning b""."""
+
+    def readline(self, size=-1):
+        line = super().readline(size)
+        if not line:
+            raise EOFError("the file ends early")
+        return line
+
+
+class _EndingTextFile(io.TextIOWrapper):
+    """A text file whose ``readline`` raises EOFError at the end instead of returning ""."""
+
+    def readline(self, size=-1):
+        line = super().readline(size)
+        if not line:
+            raise EOFError("the file ends early")
+        return line
+
+
+def _read_ply(path: str) -> meshio.Mesh:
+    with _EndingBinaryFile(io.FileIO(path, "rb")) as f:
+        return meshio.ply.read(f)
+
+
+def _read_off(path: str) -> meshio.Mesh:
+    with _EndingTextFile(io.BufferedReader(io.FileIO(path, "rb")), encoding="utf-8") as f:
+        return meshio.off.read(f)
+
+
 #: file suffix (lower case) -> (format named in messages, meshio reader); the reader is called
 #: directly because meshio.read prints a failed read and exits the process
-READERS = {".stl": ("STL", meshio.stl.read), ".obj": ("OBJ", meshio.obj.read)}
+READERS = {".stl": ("STL", meshio.stl.read), ".obj": ("OBJ", meshio.obj.read), ".ply": ("PLY", _read_ply),
+           ".off": ("OFF", _read_off), ".vtk": ("VTK", meshio.vtk.read), ".vtu": ("VTU", meshio.vtu.read)}
+#: what meshio's readers raise on a corrupt file (a UnicodeDecodeError, binascii.Error or XML
+#: ParseError among them, as subclasses); meshio's CorruptionError (VTU) is not exported
+READ_FAILURES = (meshio.ReadError, meshio._exceptions.CorruptionError, ValueError, AssertionError, IndexError,
+                 KeyError, AttributeError, EOFError, TypeError, MemoryError, SyntaxError, struct.error, zlib.error)
 
 
 def read_triangles(path: Path, key: str) -> np.ndarray:
@@ -32,17 +77,28 @@ def read_triangles(path: Path, key: str) -> np.ndarray:
         known = ", ".join(READERS)
         raise CaseError(key, f"{path}: unknown mesh format {path.suffix!r} (the file name must end in {known})")
     fmt, read = READERS[path.suffix.lower()]
+    said = io.StringIO()  # meshio's warnings (rich, on stderr): part of the message if the file is rejected
     try:
-        with np.errstate(over="ignore"):  # meshio's binary STL size test overflows on text files
+        with np.errstate(over="ignore"), contextlib.redirect_stderr(said):  # the STL size test overflows on text
             mesh = _read_stl_without_blank_lines(path) if fmt == "STL" else read(str(path))
+        return _triangles(mesh, path, key, fmt)
     except FileNotFoundError:
         raise CaseError(key, f"{fmt} file {path} not found") from None
     except OSError as e:
         raise CaseError(key, f"cannot read {fmt} file {path} ({e.strerror or e})") from None
-    except (meshio.ReadError, ValueError) as e:  # a UnicodeDecodeError is a ValueError too
+    except READ_FAILURES as e:
         detail = f" ({e})" if str(e) else ""
-        raise CaseError(key, f"{path} is not a readable {fmt} file{detail}") from None
-    return _triangles(mesh, path, key, fmt)
+        raise CaseError(key, f"{path} is not a readable {fmt} file{detail}{_noted(said)}") from None
+    except CaseError as e:
+        if not _noted(said):
+            raise
+        raise CaseError(key, f"{e.reason}{_noted(said)}") from None
+
+
+def _noted(said: io.StringIO) -> str:
+    """meshio's warnings while reading, as one clause of a message ("" if none)."""
+    text = " ".join(said.getvalue().split())
+    return f"; meshio: {text}" if text else ""
 
 
 def _read_stl_without_blank_lines(path: Path) -> meshio.Mesh:

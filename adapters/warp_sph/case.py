@@ -139,8 +139,9 @@ class Wall:
     dp/2 outside each face, so the wall surface lies on the given box. A block's particles
     fill [min, max]. A plane is the rectangle origin + s u + t v (0 <= s, t <= 1) with its
     layers on the side opposite to u x v (the normal points into the fluid). An stl wall is a
-    closed triangle mesh (STL or OBJ) filled on the fluid's lattice on its ``solid`` side
-    (docs/sph.md, adapters/warp_sph/mesh_walls.py).
+    closed triangle mesh (STL, OBJ, PLY, OFF, VTK or VTU) filled on the fluid's lattice on its
+    ``solid`` side (docs/sph.md, adapters/warp_sph/mesh_walls.py). Fluid inside a block or on an
+    stl wall's solid side is removed at any depth.
     """
 
     type: Literal["tank", "block", "plane", "stl"] = key(doc="wall geometry")
@@ -152,10 +153,11 @@ class Wall:
     origin: Vec3 | None = key(None, doc="plane: a corner of the panel", unit="m")
     u: Vec3 | None = key(None, doc="plane: first edge vector", unit="m")
     v: Vec3 | None = key(None, doc="plane: second edge vector", unit="m")
-    file: str = key("", doc="stl: closed triangle mesh (.stl or .obj), relative to the case file", path=True)
+    file: str = key("", doc="stl: closed triangle mesh (.stl, .obj, .ply, .off, .vtk or .vtu), relative to the "
+                    "case file", path=True)
     solid: Literal["inside", "outside"] = key(
-        "inside", doc="stl: the side of the surface the particles fill: inside (a caisson, an obstacle) or "
-        "outside (a tank whose inside holds the fluid)")
+        "inside", doc="stl: the side of the surface the particles fill (and whose fluid is removed): inside (a "
+        "caisson, an obstacle) or outside (a tank whose inside holds the fluid)")
     scale: float = key(1.0, doc="stl: factor applied to the file's coordinates", check=positive)
     axis_scale: Vec3 = key((1.0, 1.0, 1.0), doc="stl: further factors per axis, applied with scale")
     rotation: Vec3 = key((0.0, 0.0, 0.0), doc="stl: angles (a, b, c) turning the scaled mesh about the file's "

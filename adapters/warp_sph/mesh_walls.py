@@ -1,9 +1,9 @@
 """Boundary particles of an ``stl`` wall: a closed triangle mesh filled on the fluid's lattice (numpy).
 
-Placement: the file's coordinates (read through :mod:`sphdem.adapters.meshes`, STL or OBJ) times
-``scale``, times ``axis_scale`` per axis, turned by ``rotation`` = (a, b, c) rad about the file's
-origin (extrinsic: a about x first, then b about the fixed y, then c about the fixed z; R = Rz(c)
-Ry(b) Rx(a)), then moved by ``offset``.
+Placement: the file's coordinates (read through :mod:`sphdem.adapters.meshes`: STL, OBJ, PLY,
+OFF, VTK, VTU) times ``scale``, times ``axis_scale`` per axis, turned by ``rotation`` = (a, b, c)
+rad about the file's origin (extrinsic: a about x first, then b about the fixed y, then c about
+the fixed z; R = Rz(c) Ry(b) Rx(a)), then moved by ``offset``.
 
 Filling: candidate points lie on the lattice origin + (i + 1/2) dp (origin: ``lattice_origin``,
 else the lower corner of the first [[fluid]] box of porosity 1, the lattice that box's water

@@ -1,11 +1,13 @@
-"""An SPH [[walls]] entry of type stl: a sound mesh runs, a bad one ends `sphdem run` with exit 2 and
-one message naming walls[0].file, the file and the reason."""
+"""An SPH [[walls]] entry of type stl: a sound mesh runs, a bad one (of any format meshio reads for
+it: STL, OBJ, PLY, OFF, VTK, VTU) ends `sphdem run` with exit 2 and one message naming walls[1].file,
+the file and the reason."""
 from __future__ import annotations
 
 import re
 import subprocess
 import sys
 
+import meshio
 import numpy as np
 
 # the box [0.1, 0.3] x [0.1, 0.3] x [0, 0.1] (an obstacle standing in the water), outward normals
@@ -54,6 +56,31 @@ BAD = {
 }
 
 
+def meshio_box(path, **options) -> bytes:
+    """The box written by meshio (format from the suffix), as bytes."""
+    points = np.array(CORNERS)
+    meshio.write(str(path), meshio.Mesh(points, [("triangle", np.array(FACETS))]), **options)
+    return path.read_bytes()
+
+
+def corrupt_files(tmp_path) -> dict[str, tuple[bytes, str]]:
+    """file name -> (contents, reason in the message): files of the other formats cut short or spoilt."""
+    ply = meshio_box(tmp_path / "good.ply", binary=False)
+    off = meshio_box(tmp_path / "good.off")
+    vtk = meshio_box(tmp_path / "good.vtk", binary=False)
+    vtu = meshio_box(tmp_path / "good.vtu", binary=False)
+    return {
+        # a header cut short (meshio's PLY and OFF readers would look for its next line forever)
+        "header.ply": (ply[:ply.index(b"end_header")], "header.ply is not a readable PLY file"),
+        "header.off": (b"OFF\n# a comment\n", "header.off is not a readable OFF file"),
+        "short.off": (off[:len(off) // 2], "short.off is not a readable OFF file"),
+        "quads.ply": (ply.replace(b"3 0 2 3\n3 0 3 1\n", b"4 0 2 3 1\n").replace(b"face 12", b"face 11"),
+                      "quads.ply holds quad cells"),
+        "short.vtk": (vtk[:len(vtk) * 3 // 4], "short.vtk is not a readable VTK file"),
+        "words.vtu": (vtu.replace(b"<Points>", b"<Points><", 1), "words.vtu is not a readable VTU file"),
+    }
+
+
 def sphdem_run(tmp_path, file: str):
     case = tmp_path / f"case_{file}.toml"
     case.write_text(CASE.format(file=file))
@@ -65,9 +92,11 @@ def test_a_sound_mesh_runs_and_bad_ones_end_the_run_with_exit_2(tmp_path):
     (tmp_path / "box.stl").write_text(ascii_stl(FACETS))
     good = sphdem_run(tmp_path, "box.stl")
     assert good.returncode == 0, good.stderr  # the case is sound: only its mesh file fails below
-    for name, (contents, reason) in BAD.items():
-        if contents is not None:
+    for name, (contents, reason) in (BAD | corrupt_files(tmp_path)).items():
+        if isinstance(contents, str):
             (tmp_path / name).write_text(contents)
+        elif contents is not None:
+            (tmp_path / name).write_bytes(contents)
         out = sphdem_run(tmp_path, name)
         # Warp's own start-up notices (no CUDA driver) aside, one line: the message
         lines = [ln for ln in out.stderr.splitlines() if ln.strip() and not ln.startswith("Warp ")]

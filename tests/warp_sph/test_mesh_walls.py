@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import meshio
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull, cKDTree
@@ -91,6 +92,18 @@ def test_scale_axis_scale_rotation_offset_and_obj_place_the_same_box(tmp_path):
     pts = walls_of(case_with(tmp_path, wall, LO))
     block = block_points(LO, HI, DP, LAYERS)
     assert pts.shape == block.shape and np.allclose(pts, block, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("suffix, options", [(".ply", {"binary": True}), (".ply", {"binary": False}),
+                                             (".off", {}), (".vtk", {"binary": True}), (".vtk", {"binary": False}),
+                                             (".vtu", {"binary": True}), (".vtu", {"binary": False})])
+def test_the_box_as_ply_off_vtk_or_vtu_gives_the_particles_of_the_stl(tmp_path, suffix, options):
+    write_stl(tmp_path / "box.stl", box_triangles(LO, HI))
+    points = np.array([np.array(c, float) * np.subtract(HI, LO) + LO for c in UNIT])
+    meshio.write(str(tmp_path / f"box{suffix}"), meshio.Mesh(points, [("triangle", np.array(FACETS))]), **options)
+    stl = walls_of(case_with(tmp_path, 'type = "stl"\nfile = "box.stl"', LO))
+    other = walls_of(case_with(tmp_path, f'type = "stl"\nfile = "box{suffix}"', LO))
+    assert len(other) == 2496 and other.tobytes() == stl.tobytes()
 
 
 def test_the_outside_of_a_box_mesh_is_the_tank_less_what_lies_beyond_every_support(tmp_path):

@@ -3,15 +3,17 @@ a block or on the solid side of an stl wall, at any depth, and leaves the water 
 the hydrostatic pressure around a submerged closed box mesh keeps the hydrostatic case's 2 %."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 from sphdem.adapters.warp_sph.geometry import build, displaced_summary
-from sphdem.adapters.warp_sph.mesh_walls import closed_surface, inside_surface
+from sphdem.adapters.warp_sph.mesh_walls import closed_surface, inside_surface, placed_triangles
 from sphdem.adapters.warp_sph.parameters import derive
-from sphdem.case import loads
-from sphdem.validation.runs import run, series
+from sphdem.case import load, loads
+from sphdem.validation.runs import run, series, variant
 
 # the unit box's corner c = i + 2 j + 4 k at (i, j, k); the 12 facets with outward normals
 UNIT = [(i, j, k) for k in (0, 1) for j in (0, 1) for i in (0, 1)]
@@ -83,7 +85,8 @@ def test_an_obstacle_mesh_leaves_no_water_inside_it_and_the_water_around_it_as_i
     # the water left is the open water less what lies inside the solid or beside its particles, in order
     np.testing.assert_array_equal(water, open_water[~inside & ~near_wall])
     assert parts.displaced == [(1, int(inside.sum()))]
-    assert displaced_summary(case, parts.displaced) == f"walls[1] (obstacle) displaced {int(inside.sum())} fluid particles"
+    summary = f"walls[1] (obstacle) displaced {int(inside.sum())} fluid particles"
+    assert displaced_summary(case, parts.displaced) == summary
 
 
 def test_a_thick_block_displaces_the_water_of_its_box_and_a_turned_one_its_turned_box(tmp_path):
@@ -152,3 +155,18 @@ def test_the_pressure_around_a_submerged_box_mesh_stays_hydrostatic(tmp_path):
         p, ref = float(np.mean(s[f"p{i}"][late])), 1000.0 * 9.81 * (H - z)
         print(f"p at {PROBES[i]}: {p:.1f} Pa vs {ref:.1f} Pa ({p / ref - 1:+.4f})")
         assert abs(p / ref - 1.0) < 0.02, (PROBES[i], p, ref)
+
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "caisson_dambreak.toml"
+
+
+def test_the_caisson_example_displaces_the_still_water_and_runs(tmp_path):
+    case = load(EXAMPLE)
+    parts = build(case, derive(case))
+    caisson = closed_surface(placed_triangles(case.walls[1], case.base_dir, "k"), "k", "caisson.stl")
+    water = parts.x[parts.wall < 0]
+    assert parts.displaced == [(1, 10 * 12 * 6)]  # the body (0.25 m x 0.3 m) in the 0.15 m of water
+    assert not inside_surface(water, caisson).any() and np.sum(parts.wall == 1) > 1000
+    out = run(variant(case, run={"end_time": 0.003}), tmp_path, "cpu")
+    s = series(out)
+    assert s["time"][-1] == pytest.approx(0.003) and np.all(np.isfinite(s["p_face"]))
