@@ -237,7 +237,7 @@ def fluid_boxes(case, p: SphParameters, down: np.ndarray):
     return fx, fv, frho, surfaces, pore_water
 
 
-def solid_fluid(case, fx_all: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
+def solid_fluid(case, fx_all: np.ndarray, dp: float) -> tuple[np.ndarray, list[tuple[int, int]]]:
     """Which fluid points lie inside a solid: strictly inside a block's box (turned by its
     rotation_z), or on the solid side of an stl wall; and (wall index, points inside it) per wall
     holding any."""
@@ -248,7 +248,7 @@ def solid_fluid(case, fx_all: np.ndarray) -> tuple[np.ndarray, list[tuple[int, i
             q = rotate_about_z(fx_all, 0.5 * (lo + hi), -w.rotation_z) if w.rotation_z else fx_all
             here = np.all((q > lo) & (q < hi), axis=1)
         elif w.type == "stl":
-            here = mesh_solid(case, i, fx_all)
+            here = mesh_solid(case, i, fx_all, dp)
         else:
             continue
         if here.any():
@@ -288,7 +288,7 @@ def build(case, p: SphParameters) -> Particles:
     wx, w_body, w_wall, motion = wall_particles(case, p.dp, wall_layers(case.sph))
     fx, fv, frho, surfaces, pore_water = fluid_boxes(case, p, down)
     fx_all = np.concatenate(fx)
-    solid, displaced = solid_fluid(case, fx_all)
+    solid, displaced = solid_fluid(case, fx_all, p.dp)
     keep = kept_fluid(fx_all, wx, p.dp, solid)
     fx_all = fx_all[keep]
     nf, nw = len(fx_all), len(wx)

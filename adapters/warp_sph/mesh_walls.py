@@ -46,6 +46,10 @@ from ..meshes import read_triangles
 
 #: (point, triangle) pairs per chunk of the distance evaluation
 DISTANCE_CHUNK = 1 << 20
+#: half-width of the band around a surface (in dp) whose lattice points pass their side on to the
+#: points farther away (:func:`mesh_solid`): above sqrt(3), twice the farthest a point lies from a
+#: cubic lattice of spacing dp
+BAND = 2.0
 
 
 def placed_triangles(wall, base_dir: Path, key: str) -> np.ndarray:
@@ -184,54 +188,42 @@ def near_surface(points: np.ndarray, s: Surface, reach: float) -> tuple[np.ndarr
     for start in range(0, len(tri_of), DISTANCE_CHUNK):
         pi, ti = point_of[start:start + DISTANCE_CHUNK], tri_of[start:start + DISTANCE_CHUNK]
         close = np.abs(_dot(points[pi] - s.tris[ti, 0], s.face[ti])) < reach
-        _keep_nearest(points, s, pi[close], ti[close], dist, side)
+        pi, ti = pi[close], ti[close]
+        d, sd = point_triangle_distances(points[pi], s, ti)
+        order = np.lexsort((d, pi))  # by point, then distance: each point's nearest triangle first
+        first = order[np.r_[True, pi[order][1:] != pi[order][:-1]]] if len(order) else order
+        better = first[d[first] < dist[pi[first]]]
+        dist[pi[better]], side[pi[better]] = d[better], sd[better]
     dist[dist >= reach] = np.inf
     return dist, side < 0
 
 
-def _keep_nearest(points: np.ndarray, s: Surface, pi: np.ndarray, ti: np.ndarray, dist: np.ndarray,
-                  side: np.ndarray) -> None:
-    """Over the (point pi, triangle ti) pairs, where a triangle lies nearer to its point than
-    ``dist``, that distance into ``dist`` and its side into ``side`` (both per point, in place)."""
-    d, sd = point_triangle_distances(points[pi], s, ti)
-    order = np.lexsort((d, pi))  # by point, then distance: each point's nearest triangle first
-    first = order[np.r_[True, pi[order][1:] != pi[order][:-1]]] if len(order) else order
-    better = first[d[first] < dist[pi[first]]]
-    dist[pi[better]], side[pi[better]] = d[better], sd[better]
+def mesh_solid(case, index: int, points: np.ndarray, dp: float) -> np.ndarray:
+    """Which of ``points`` lie on the solid side of the ``stl`` wall ``case.walls[index]``, at any depth.
 
-
-def inside_surface(points: np.ndarray, s: Surface) -> np.ndarray:
-    """Whether each point lies inside the closed surface, at any depth: the side of the pseudo-normal
-    at its nearest surface point, the test of :func:`near_surface` without its reach.
-
-    The distance to the nearest corner bounds the distance to the surface; only the triangles
-    whose bounding sphere comes that close to the point are evaluated.
+    A point within BAND dp of the surface takes the side of :func:`near_surface`. A point farther
+    away takes the side of the nearest point of the band: the points of a lattice of spacing dp
+    within BAND dp of the surface. That is exact: with D >= BAND dp the point's distance to the
+    surface, the lattice point nearest to the spot dp from the surface on the way to it lies on
+    its side, in the band (depth within dp +- sqrt(3)/2 dp), and nearer than D, while every point
+    on the other side lies D or farther.
     """
-    dist, side = np.full(len(points), np.inf), np.zeros(len(points))
-    centre = s.tris.mean(axis=1)
-    radius = np.linalg.norm(s.tris - centre[:, None, :], axis=2).max(axis=1)
-    corners, centres = cKDTree(s.tris.reshape(-1, 3)), cKDTree(centre)
-    step = max(1, DISTANCE_CHUNK // len(s.tris))
-    for start in range(0, len(points), step):
-        rows = np.arange(start, min(start + step, len(points)))
-        bound, _ = corners.query(points[rows])
-        near = centres.query_ball_point(points[rows], bound + radius.max(), return_sorted=False)
-        pi = np.repeat(rows, [len(hits) for hits in near])
-        ti = np.concatenate([np.asarray(hits, dtype=np.int64) for hits in near])
-        reach = np.linalg.norm(points[pi] - centre[ti], axis=1) - radius[ti] <= bound[pi - start]
-        _keep_nearest(points, s, pi[reach], ti[reach], dist, side)
-    return side < 0
-
-
-def mesh_solid(case, index: int, points: np.ndarray) -> np.ndarray:
-    """Which of ``points`` lie on the solid side of the ``stl`` wall ``case.walls[index]`` (at any depth)."""
     wall, path = case.walls[index], f"walls[{index}]"
     tris = placed_triangles(wall, case.base_dir, f"{path}.file")
     surface = closed_surface(tris, f"{path}.file", str(Path(case.base_dir) / wall.file))
     lo, hi = tris.reshape(-1, 3).min(axis=0), tris.reshape(-1, 3).max(axis=0)
     boxed = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1))
+    reach = BAND * dp
+    dist, inside_boxed = near_surface(points[boxed], surface, reach)
+    far = ~np.isfinite(dist)
+    if far.any():
+        band = lattice_between(lo - reach, hi + reach, lattice_origin(case, wall), dp)
+        band_dist, band_inside = near_surface(band, surface, reach)
+        near = np.isfinite(band_dist)
+        _, nearest = cKDTree(band[near]).query(points[boxed[far]], k=1)
+        inside_boxed[far] = band_inside[near][nearest]
     inside = np.zeros(len(points), dtype=bool)
-    inside[boxed] = inside_surface(points[boxed], surface)
+    inside[boxed] = inside_boxed
     return inside if wall.solid == "inside" else ~inside
 
 

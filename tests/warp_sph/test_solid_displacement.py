@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
+from scipy.spatial import ConvexHull, cKDTree
 
 from sphdem.adapters.warp_sph.geometry import build, displaced_summary
-from sphdem.adapters.warp_sph.mesh_walls import closed_surface, inside_surface, placed_triangles
+from sphdem.adapters.warp_sph.mesh_walls import mesh_solid
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.case import load, loads
 from sphdem.validation.runs import run, series, variant
@@ -72,21 +72,49 @@ def fluid_of(tmp_path, solid: str = "", name: str = "case"):
     return case, parts, parts.x[parts.wall < 0], parts.x[parts.wall == 1]
 
 
+LO, HI = np.array([0.2, 0.14, 0.1]), np.array([0.42, 0.38, 0.3])
+CENTRE, RADIUS = np.array([0.3, 0.31, 0.2]), 0.17
+
+
+def inside_shape(shape: str, x: np.ndarray) -> np.ndarray:
+    if shape == "box":
+        return np.all((x > LO) & (x < HI), axis=1)
+    return np.abs(x - CENTRE).sum(axis=1) < RADIUS
+
+
 @pytest.mark.parametrize("shape", ["box", "octahedron"])
 def test_an_obstacle_mesh_leaves_no_water_inside_it_and_the_water_around_it_as_it_is(tmp_path, shape):
-    tris = box_triangles((0.2, 0.14, 0.1), (0.42, 0.38, 0.3)) if shape == "box" else octahedron((0.3, 0.31, 0.2), 0.17)
+    tris = box_triangles(LO, HI) if shape == "box" else octahedron(CENTRE, RADIUS)
     write_stl(tmp_path / "obstacle.stl", tris)
     _, _, open_water, _ = fluid_of(tmp_path, name="open")
     case, parts, water, wall = fluid_of(tmp_path, '[[walls]]\ntype = "stl"\nname = "obstacle"\nfile = "obstacle.stl"')
-    inside = inside_surface(open_water, closed_surface(tris, "k", "obstacle.stl"))
+    inside = inside_shape(shape, open_water)
     assert inside.sum() > 500  # the solid is deep: far more than its layers hold
-    assert not inside_surface(water, closed_surface(tris, "k", "obstacle.stl")).any()
+    np.testing.assert_array_equal(mesh_solid(case, 1, open_water, 0.02), inside)
+    assert not inside_shape(shape, water).any()
     near_wall = np.isfinite(cKDTree(wall).query(open_water, distance_upper_bound=0.75 * 0.02)[0])
     # the water left is the open water less what lies inside the solid or beside its particles, in order
     np.testing.assert_array_equal(water, open_water[~inside & ~near_wall])
     assert parts.displaced == [(1, int(inside.sum()))]
     summary = f"walls[1] (obstacle) displaced {int(inside.sum())} fluid particles"
     assert displaced_summary(case, parts.displaced) == summary
+
+
+def test_a_finely_meshed_ball_displaces_exactly_the_water_inside_its_polyhedron(tmp_path):
+    # the convex hull of 2000 points on a sphere of radius 0.15 m (about 4000 faces): inside at any
+    # depth where every face's half-space holds the point
+    v = np.random.default_rng(0).normal(size=(2000, 3))
+    hull = ConvexHull(v / np.linalg.norm(v, axis=1)[:, None])
+    tris = hull.points[hull.simplices]
+    inward = np.einsum("ij,ij->i", np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), tris[:, 0]) < 0
+    tris[inward] = tris[inward][:, ::-1]
+    write_stl(tmp_path / "ball.stl", tris * 0.15 + [0.3, 0.3, 0.2])
+    _, _, open_water, _ = fluid_of(tmp_path, name="open")
+    case, parts, water, _ = fluid_of(tmp_path, '[[walls]]\ntype = "stl"\nfile = "ball.stl"')
+    exact = np.all((open_water - [0.3, 0.3, 0.2]) / 0.15 @ hull.equations[:, :3].T + hull.equations[:, 3] < 0, axis=1)
+    assert exact.sum() > 1500
+    np.testing.assert_array_equal(mesh_solid(case, 1, open_water, 0.02), exact)
+    assert parts.displaced == [(1, int(exact.sum()))]
 
 
 def test_a_thick_block_displaces_the_water_of_its_box_and_a_turned_one_its_turned_box(tmp_path):
@@ -163,10 +191,11 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "caisson_d
 def test_the_caisson_example_displaces_the_still_water_and_runs(tmp_path):
     case = load(EXAMPLE)
     parts = build(case, derive(case))
-    caisson = closed_surface(placed_triangles(case.walls[1], case.base_dir, "k"), "k", "caisson.stl")
     water = parts.x[parts.wall < 0]
     assert parts.displaced == [(1, 10 * 12 * 6)]  # the body (0.25 m x 0.3 m) in the 0.15 m of water
-    assert not inside_surface(water, caisson).any() and np.sum(parts.wall == 1) > 1000
+    body = np.all((water > [0.9, 0.15, 0.0]) & (water < [1.15, 0.45, 0.2]), axis=1)
+    crown = np.all((water > [0.9, 0.15, 0.2]) & (water < [0.975, 0.45, 0.3]), axis=1)
+    assert not (body | crown).any() and np.sum(parts.wall == 1) > 1000
     out = run(variant(case, run={"end_time": 0.003}), tmp_path, "cpu")
     s = series(out)
     assert s["time"][-1] == pytest.approx(0.003) and np.all(np.isfinite(s["p_face"]))
