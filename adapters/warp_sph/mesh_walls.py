@@ -1,9 +1,9 @@
 """Boundary particles of an ``stl`` wall: a closed triangle mesh filled on the fluid's lattice (numpy).
 
-Placement: the file's coordinates (read through :mod:`sphdem.adapters.meshes`, STL or OBJ) times
-``scale``, times ``axis_scale`` per axis, turned by ``rotation`` = (a, b, c) rad about the file's
-origin (extrinsic: a about x first, then b about the fixed y, then c about the fixed z; R = Rz(c)
-Ry(b) Rx(a)), then moved by ``offset``.
+Placement: the file's coordinates (read through :mod:`sphdem.adapters.meshes`: STL, OBJ, PLY,
+OFF, VTK, VTU) times ``scale``, times ``axis_scale`` per axis, turned by ``rotation`` = (a, b, c)
+rad about the file's origin (extrinsic: a about x first, then b about the fixed y, then c about
+the fixed z; R = Rz(c) Ry(b) Rx(a)), then moved by ``offset``.
 
 Filling: candidate points lie on the lattice origin + (i + 1/2) dp (origin: ``lattice_origin``,
 else the lower corner of the first [[fluid]] box of porosity 1, the lattice that box's water
@@ -27,8 +27,9 @@ whose faces all face inwards (negative enclosed volume) is turned outwards.
 
 Along a periodic axis of the domain the mesh is not wrapped: points beyond the domain's sides are
 left out, so a mesh reaching past them continues through them. Along another axis a wall particle
-outside the domain is a CaseError, as for a tank or a block. Fluid deeper inside the solid than
-the layers is not removed (as in a block): keep the fluid boxes out of a solid's inside.
+outside the domain is a CaseError, as for a tank or a block. The fluid builder removes the fluid
+lattice points on the solid side at any depth (:func:`mesh_solid`): the solid displaces the water
+of a [[fluid]] box it stands in.
 """
 from __future__ import annotations
 
@@ -45,6 +46,10 @@ from ..meshes import read_triangles
 
 #: (point, triangle) pairs per chunk of the distance evaluation
 DISTANCE_CHUNK = 1 << 20
+#: half-width of the band around a surface (in dp) whose lattice points pass their side on to the
+#: points farther away (:func:`mesh_solid`): above sqrt(3), twice the farthest a point lies from a
+#: cubic lattice of spacing dp
+BAND = 2.0
 
 
 def placed_triangles(wall, base_dir: Path, key: str) -> np.ndarray:
@@ -191,6 +196,35 @@ def near_surface(points: np.ndarray, s: Surface, reach: float) -> tuple[np.ndarr
         dist[pi[better]], side[pi[better]] = d[better], sd[better]
     dist[dist >= reach] = np.inf
     return dist, side < 0
+
+
+def mesh_solid(case, index: int, points: np.ndarray, dp: float) -> np.ndarray:
+    """Which of ``points`` lie on the solid side of the ``stl`` wall ``case.walls[index]``, at any depth.
+
+    A point within BAND dp of the surface takes the side of :func:`near_surface`. A point farther
+    away takes the side of the nearest point of the band: the points of a lattice of spacing dp
+    within BAND dp of the surface. That is exact: with D >= BAND dp the point's distance to the
+    surface, the lattice point nearest to the spot dp from the surface on the way to it lies on
+    its side, in the band (depth within dp +- sqrt(3)/2 dp), and nearer than D, while every point
+    on the other side lies D or farther.
+    """
+    wall, path = case.walls[index], f"walls[{index}]"
+    tris = placed_triangles(wall, case.base_dir, f"{path}.file")
+    surface = closed_surface(tris, f"{path}.file", str(Path(case.base_dir) / wall.file))
+    lo, hi = tris.reshape(-1, 3).min(axis=0), tris.reshape(-1, 3).max(axis=0)
+    boxed = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1))
+    reach = BAND * dp
+    dist, inside_boxed = near_surface(points[boxed], surface, reach)
+    far = ~np.isfinite(dist)
+    if far.any():
+        band = lattice_between(lo - reach, hi + reach, lattice_origin(case, wall), dp)
+        band_dist, band_inside = near_surface(band, surface, reach)
+        near = np.isfinite(band_dist)
+        _, nearest = cKDTree(band[near]).query(points[boxed[far]], k=1)
+        inside_boxed[far] = band_inside[near][nearest]
+    inside = np.zeros(len(points), dtype=bool)
+    inside[boxed] = inside_boxed
+    return inside if wall.solid == "inside" else ~inside
 
 
 def lattice_between(lo, hi, origin, dp: float) -> np.ndarray:
