@@ -74,7 +74,10 @@ class Sph:
     diffusion_delta: float = key(0.1, doc="density diffusion coefficient delta", check=in_range(0.0, 1.0))
     artificial_viscosity: float = key(0.0, doc="Monaghan artificial viscosity alpha (0 = off)",
                                       check=in_range(0.0, 1.0))
-    boundary: Literal["dynamic"] = key("dynamic", doc="wall model: dynamic boundary particles (Crespo et al. 2007)")
+    boundary: Literal["dynamic", "mdbc"] = key(
+        "dynamic", doc="wall model: dynamic boundary particles (Crespo et al. 2007), or mdbc: each boundary "
+        "particle takes the fluid's density and pressure from its ghost point mirrored across the wall surface, "
+        "first-order corrected (English et al. 2022; tank, block and plane walls)")
     wall_layers: int = key(0, doc="boundary particle layers; 0 = enough to cover the support", check=non_negative)
     integrator: Literal["symplectic", "verlet"] = key(
         "symplectic", doc="time integration: symplectic (2 force passes/step) or Verlet (1 pass/step)")
@@ -193,14 +196,28 @@ class Probe:
     water_height: height of the free surface above ``point`` (x, y), where the kernel
     fluid fraction falls below 0.5. front: largest coordinate of fluid along ``axis``
     (+ dp/2) among fluid particles within ``band`` of point's other coordinate(s).
+    wall_pressure: what a flush pressure transducer at ``point`` on a wall face reads: the fluid's
+    pressure extrapolated (first order) onto the face, averaged over a disc of ``diameter``
+    (0 = a point) perpendicular to ``normal``; 0 while the face is dry. It samples every
+    output.probe_interval (the transducer's sampling interval).
     """
 
     name: str = key(doc="column name in probes.csv")
-    type: Literal["pressure", "water_height", "front"] = key(doc="what is measured")
+    type: Literal["pressure", "water_height", "front", "wall_pressure"] = key(doc="what is measured")
     point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point", unit="m")
     axis: Axis = key("x", doc="front: direction of travel")
     band: float = key(0.0, doc="front: only particles within this height above point count; 0 = all",
                       unit="m", check=non_negative)
+    normal: Vec3 | None = key(None, doc="wall_pressure: the wall's normal, pointing into the fluid")
+    diameter: float = key(0.0, doc="wall_pressure: the sensor's diameter, averaged over; 0 = a point",
+                          unit="m", check=non_negative)
+
+    def validate(self, path):
+        if self.type == "wall_pressure":
+            if self.normal is None:
+                raise CaseError(f"{path}.normal", "required for a wall_pressure probe")
+            if math.sqrt(sum(c * c for c in self.normal)) == 0:
+                raise CaseError(f"{path}.normal", "must not be zero")
 
 
 @dataclass(frozen=True, kw_only=True)

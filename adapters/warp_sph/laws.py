@@ -157,3 +157,29 @@ def piecewise_linear_velocity(table: wp.array(dtype=wp.vec4), start: int, count:
             s = (t - a[0]) / (b[0] - a[0])
             return wp.vec3(a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2]), a[3] + s * (b[3] - a[3]))
     return wp.vec3(last[1], last[2], last[3])
+
+
+@wp.func
+def first_order_moments(V_b: float, W: float, F: float, d: wp.vec3):
+    """One neighbour's share V_b e_b of the first-order (linearly exact) interpolation at a point x_g, with
+    e_b = (W, grad_g W) and d = x_b - x_g (m); W in 1/m^3, F the kernel gradient factor (1/m^5), V_b in m^3.
+
+    A field f with value f_g and gradient G at x_g satisfies sum V_b e_b f_b = M (f_g, G), M = sum V_b e_b (x)
+    (1, d) (Liu & Liu 2006; the ghost-node system of English et al. 2022): :func:`first_order_value` solves it.
+    """
+    g = -F * d  # grad_g W(x_g - x_b) = F (x_g - x_b)
+    return V_b * wp.vec4(W, g[0], g[1], g[2])
+
+
+@wp.func
+def first_order_value(moment: wp.mat44, rhs: wp.vec4, offset: wp.vec3, det_min: float):
+    """The field at x_g + offset (offset in m) from the sums M = sum V_b e_b (x) (1, d) and rhs = sum V_b e_b f_b
+    (f in any units): the first-order solution f_g + G . offset where det M >= det_min (dimensionless: 1 in
+    a full support, about 0.1 at a plane wall), else the Shepard mean rhs_0 / M_00 (zeroth order, no gradient,
+    when the neighbours lie too one-sided or too few for a gradient), else 0 where there are none."""
+    if wp.determinant(moment) >= det_min:
+        s = wp.inverse(moment) * rhs
+        return s[0] + s[1] * offset[0] + s[2] * offset[1] + s[3] * offset[2]
+    if moment[0, 0] > 0.0:
+        return rhs[0] / moment[0, 0]
+    return 0.0

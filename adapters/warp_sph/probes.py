@@ -5,6 +5,7 @@ import numpy as np
 import warp as wp
 
 from . import kernels_probes as kp
+from .wall_probes import WallPressureProbes
 
 
 class Probes:
@@ -44,6 +45,7 @@ class Probes:
                               dtype=wp.vec3, device=d)
         self.f_band = wp.array(np.array([pr.band for pr in fronts] or [0.0], dtype=np.float32), device=d)
         self.f_out = wp.zeros((max(1, len(fronts)), 1), dtype=float, device=d)
+        self.walls = WallPressureProbes(s, [pr for pr in self.probes if pr.type == "wall_pressure"])
 
     @property
     def columns(self) -> list[str]:
@@ -74,6 +76,7 @@ class Probes:
             fronts = self.f_out.numpy()[:, 0]
         out = []
         fi = 0
+        walls = iter(self.walls.values())
         for pr, (start, m) in zip(self.probes, self._samples):
             if pr.type == "pressure":
                 out.append(float(pres[start]))
@@ -81,6 +84,8 @@ class Probes:
                 wet = np.nonzero(frac[start:start + m] >= 0.5)[0]
                 step = np.linalg.norm(self.points.numpy()[start + 1] - self.points.numpy()[start]) if m > 1 else 0.0
                 out.append(float(wet[-1] * step) if len(wet) else 0.0)
+            elif pr.type == "wall_pressure":
+                out.append(next(walls))
             else:
                 val = float(fronts[fi])
                 out.append(val + 0.5 * s.params.dp if val > -1e29 else float("nan"))

@@ -21,10 +21,12 @@ from sphdem.errors import SimulationAborted, raise_if_device_error
 
 from . import kernels_grid as kg
 from . import kernels_integrate as ki
+from . import kernels_mdbc as km
 from .constants import make_constants
 from .geometry import build, pinned_volumes, with_pinned
 from .kernels_forces import PassOptions, interaction_kernel
 from .parameters import derive
+from .wall_normals import ghost_offsets
 
 REASONS = {1: "not a number", 2: "left the domain", 3: "density out of bounds"}
 
@@ -58,6 +60,7 @@ class SphSolver(FluidSolver):
         self._work_arrays()
         self._cell_list(reach)
         self.kernel = interaction_kernel(self._pass_options())
+        self.ghost = self._ghosts(parts) if case.sph.boundary == "mdbc" else None
         self.motion = self._motion(parts.motion)
         self.pumps = self._pumps(case.recycling)
         self.faults = self._faults()
@@ -128,6 +131,12 @@ class SphSolver(FluidSolver):
         self.const = make_constants(self.params, sph, dom)
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
         self.neighbours = Neighbours(self.grid, self.cells.offsets, reach, self.kconst)
+
+    def _ghosts(self, parts) -> wp.array:
+        """mDBC: each boundary particle's ghost offset (ghost - x, m), by particle id."""
+        offset, _ = ghost_offsets(self.case, parts.x, np.where(parts.kind == ParticleKind.WALL, parts.wall, -1),
+                                  self.params.dp)
+        return wp.array(offset.astype(np.float32), dtype=wp.vec3, device=self.device)
 
     def _pass_options(self) -> PassOptions:
         sph, o, pinned = self.case.sph, self.options, self.options.pinned
@@ -232,6 +241,8 @@ class SphSolver(FluidSolver):
         s = self.state
         if p == 0:
             self.pack()  # later passes read what the predictor packed
+        if self.ghost is not None:
+            self.wall_density(p)
         restart = int(p == 0 and restart_pressure_sum)
         out = s.acc_pressure_sum if s.acc_pressure_sum is not None else self.acc  # written only when porous
         inv_eps = s.inv_eps if s.inv_eps is not None else s.eps
@@ -240,6 +251,15 @@ class SphSolver(FluidSolver):
                   inputs=[self.xr, self.vp, s.kind, self.cells.offsets, self.grid, self.kconst, self.const, s.ext,
                           s.eps, inv_eps, self.stats, int(p == 0), restart],
                   outputs=[self.acc, self.drho, out, mass], device=self.device)
+
+    def wall_density(self, p: int) -> None:
+        """mDBC: the boundary particles' density and pressure from their ghost points, into the packed
+        records of pass ``p`` (and into the state at pass 0, which packs the state)."""
+        s = self.state
+        wp.launch(km.wall_density, dim=self.n,
+                  inputs=[self.xr, self.vp, s.kind, s.id, self.ghost, s.eps, self.cells.offsets, self.grid,
+                          self.kconst, self.const, self.reach, int(p == 0)],
+                  outputs=[s.rho], device=self.device)
 
     def integrate(self, p: int) -> None:
         if p == 0:

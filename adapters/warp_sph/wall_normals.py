@@ -1,0 +1,76 @@
+"""Ghost points of boundary particles: each particle mirrored across its wall's surface (numpy).
+
+The modified dynamic boundary ([sph].boundary = "mdbc") reads the fluid at the mirror image of each
+boundary particle in the wall surface, and the wall normal there (into the fluid). Walls only
+translate, so the offset ghost - x is fixed for the run. The surface is the one
+:mod:`.geometry` builds the particles to: a tank's inner box (lattice-aligned), a block's box, a
+plane's panel. A particle behind an edge or corner (outside the box on several axes for a tank,
+equally deep below several faces of a block) is mirrored through the edge or corner point.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sphdem.errors import CaseError
+
+from .geometry import rotate_about_z
+
+#: wall types whose surface is known here
+SUPPORTED = ("tank", "block", "plane")
+
+
+def tank_surface(x: np.ndarray, lo, hi, dp: float) -> np.ndarray:
+    """Nearest point of a tank's inner box (top corner lattice-aligned as in :func:`geometry.tank_points`)."""
+    lo = np.asarray(lo, dtype=float)
+    hi_l = lo + np.maximum(1, np.round((np.asarray(hi, dtype=float) - lo) / dp)) * dp
+    return np.clip(x, lo, hi_l)
+
+
+def block_surface(x: np.ndarray, lo, hi, rotation_z: float) -> np.ndarray:
+    """Nearest point of a block's surface to particles inside it: onto its nearest face(s)."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    centre = 0.5 * (lo + hi)
+    local = rotate_about_z(x, centre, -rotation_z) if rotation_z else x.copy()
+    depth = np.concatenate([local - lo, hi - local], axis=1)  # (n, 6): below -x, -y, -z, +x, +y, +z
+    nearest = depth <= depth.min(axis=1, keepdims=True) + 1e-6 * max(1.0, float(np.max(hi - lo)))
+    q = local.copy()
+    for f in range(6):
+        k = f % 3
+        face = lo[k] if f < 3 else hi[k]
+        q[nearest[:, f], k] = face
+    return rotate_about_z(q, centre, rotation_z) if rotation_z else q
+
+
+def plane_surface(x: np.ndarray, origin, u, v) -> np.ndarray:
+    """Foot of each particle on the panel's plane."""
+    nrm = np.cross(u, v)
+    nrm = nrm / np.linalg.norm(nrm)
+    depth = (np.asarray(origin, dtype=float) - x) @ nrm
+    return x + depth[:, None] * nrm
+
+
+def surface_points(wall, x: np.ndarray, dp: float) -> np.ndarray:
+    """The point of ``wall``'s surface each of its particles ``x`` (n, 3) mirrors through."""
+    if wall.type == "tank":
+        return tank_surface(x, wall.min, wall.max, dp)
+    if wall.type == "block":
+        return block_surface(x, wall.min, wall.max, wall.rotation_z)
+    return plane_surface(x, wall.origin, wall.u, wall.v)
+
+
+def ghost_offsets(case, x: np.ndarray, wall: np.ndarray, dp: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per particle: ghost - x (m) and the unit normal into the fluid, zero where ``wall`` is -1.
+
+    ``x`` are the particles' initial positions, ``wall`` their [[walls]] index (-1: not a wall).
+    Raises CaseError for a wall whose surface is not known here.
+    """
+    offset = np.zeros((len(x), 3))
+    for i, w in enumerate(case.walls):
+        if w.type not in SUPPORTED:
+            raise CaseError(f"walls[{i}].type", f"boundary = 'mdbc' needs the wall surface of each boundary "
+                                                f"particle: {', '.join(SUPPORTED)} walls only (got '{w.type}')")
+        rows = np.nonzero(wall == i)[0]
+        offset[rows] = 2.0 * (surface_points(w, x[rows], dp) - x[rows])
+    length = np.linalg.norm(offset, axis=1, keepdims=True)
+    normal = np.divide(offset, length, out=np.zeros_like(offset), where=length > 0)
+    return offset, normal

@@ -1,0 +1,62 @@
+"""Wall-pressure probes: what a flush-mounted pressure transducer on a wall face reads.
+
+The fluid's density is extrapolated to points on the face, first-order corrected from the fluid
+beside it (as the modified dynamic boundary's ghost points, :mod:`.kernels_mdbc`), and its pressure
+averaged over the sensor's disc. The same probe serves both boundaries ([sph].boundary), so they are
+compared on the same footing: what the fluid next to the wall carries, not what the boundary
+particles behind it hold. A face the fluid fills to less than WET_FRACTION of a kernel reads 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from . import kernels_wall_probes as kw
+
+#: sum V_b W at a face point below which the sensor is dry: about 0.5 with water filling the half
+#: space in front of a plane wall, 0.25 in a corner; a thin surge tip wets it
+WET_FRACTION = 0.1
+
+
+def disc_points(centre, normal, diameter: float, spacing: float) -> np.ndarray:
+    """Points on a square grid of ``spacing`` (m) within the disc of ``diameter`` (m) about ``centre``
+    perpendicular to ``normal``; the centre alone for a point sensor (diameter 0)."""
+    c = np.asarray(centre, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    m = int(np.floor(0.5 * diameter / spacing)) if diameter > 0 else 0
+    s = np.arange(-m, m + 1) * spacing
+    a, b = np.meshgrid(s, s, indexing="ij")
+    inside = a**2 + b**2 <= (0.5 * diameter) ** 2 + 1e-12
+    return c + a[inside][:, None] * t1 + b[inside][:, None] * t2
+
+
+class WallPressureProbes:
+    """The case's wall_pressure probes on a solver's current (sorted, packed) state."""
+
+    def __init__(self, solver, probes):
+        self.solver = solver
+        pts, self._rows = [], []
+        for pr in probes:
+            disc = disc_points(pr.point, pr.normal, pr.diameter, 0.25 * solver.params.dp)
+            self._rows.append((len(pts), len(disc)))
+            pts += [tuple(q) for q in disc]
+        self.n_points = len(pts)
+        self.points = wp.array(np.array(pts or [(0.0, 0.0, 0.0)], dtype=np.float32), dtype=wp.vec3,
+                               device=solver.device)
+        self.pressure = wp.zeros(max(1, len(pts)), dtype=float, device=solver.device)
+
+    def values(self) -> list[float]:
+        """Per probe, the mean face pressure over its sensor (Pa); the state must be packed."""
+        if not self.n_points:
+            return []
+        s = self.solver
+        st = s.state
+        wp.launch(kw.face_pressure, dim=self.n_points,
+                  inputs=[self.points, s.xr, st.kind, st.eps, s.cells.offsets, s.grid, s.kconst, s.const, s.reach,
+                          WET_FRACTION], outputs=[self.pressure], device=s.device)
+        p = self.pressure.numpy()
+        return [float(np.mean(p[a:a + m])) for a, m in self._rows]

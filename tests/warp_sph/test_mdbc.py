@@ -1,0 +1,126 @@
+"""The modified dynamic boundary (mDBC): ghost points, boundary densities from the fluid, the
+wall-pressure probe, and the hydrostatic wall pressure with both boundaries."""
+import dataclasses
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from sphdem.adapters.fluid_solver import ParticleKind
+from sphdem.adapters.warp_sph.case import Probe, Sph
+from sphdem.adapters.warp_sph.solver import SphSolver
+from sphdem.adapters.warp_sph.wall_normals import block_surface, ghost_offsets, plane_surface, tank_surface
+from sphdem.adapters.warp_sph.wall_probes import WallPressureProbes, disc_points
+from sphdem.case import load
+from sphdem.errors import CaseError
+from sphdem.validation.runs import run, series, variant
+
+STILL = Path(__file__).parents[2] / "validation" / "cases" / "buchner_dambreak" / "still_water.toml"
+
+
+def test_the_default_boundary_stays_dynamic():
+    assert Sph(dp=0.01).boundary == "dynamic"
+
+
+def test_a_tank_particle_mirrors_through_the_nearest_face_or_corner():
+    dp = 0.1
+    x = np.array([[-0.05, 0.5, 0.5], [0.5, 0.5, -0.15], [-0.05, 0.5, -0.05]])
+    q = tank_surface(x, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), dp)
+    assert np.allclose(2 * q - x, [[0.05, 0.5, 0.5], [0.5, 0.5, 0.15], [0.05, 0.5, 0.05]])
+
+
+def test_a_block_particle_mirrors_across_its_nearest_face_also_when_rotated():
+    x = np.array([[0.05, 0.5, 0.3]])  # 0.05 inside the -x face
+    q = block_surface(x, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0.0)
+    assert np.allclose(q, [[0.0, 0.5, 0.3]])
+    c = np.array([0.5, 0.5, 0.0])
+    angle = 0.3
+    rot = np.array([[np.cos(angle), -np.sin(angle), 0.0], [np.sin(angle), np.cos(angle), 0.0], [0.0, 0.0, 1.0]])
+    qr = block_surface(c + (x - c) @ rot.T, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), angle)
+    assert np.allclose(qr, c + (q - c) @ rot.T)
+
+
+def test_a_plane_particle_mirrors_to_the_front_of_the_panel():
+    x = np.array([[0.3, 0.2, -0.15]])  # behind a floor panel whose normal u x v is +z
+    q = plane_surface(x, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    assert np.allclose(2 * q - x, [[0.3, 0.2, 0.15]])
+
+
+def test_an_unknown_wall_surface_is_a_case_error():
+    case = SimpleNamespace(walls=[SimpleNamespace(type="mesh")])
+    with pytest.raises(CaseError, match="mdbc"):
+        ghost_offsets(case, np.zeros((1, 3)), np.zeros(1, dtype=int), 0.01)
+
+
+def linear_density_solver(boundary: str, slope: float) -> tuple[SphSolver, float]:
+    """The still-water tank with its fluid's density rho0 (1 + slope (H - z)), packed."""
+    case = load(STILL)
+    case = variant(case, sph=dataclasses.replace(case.sph, boundary=boundary))
+    s = SphSolver(case, "cpu")
+    H, rho0 = case.fluid[0].max[2], case.physics.density
+    x, kind = s.state.x.numpy(), s.state.kind.numpy()
+    rho = s.state.rho.numpy()
+    fluid = kind == ParticleKind.FLUID
+    rho[fluid] = rho0 * (1.0 + slope * (H - x[fluid, 2]))
+    s.state.rho.assign(rho)
+    s.pack()
+    return s, H
+
+
+def test_boundary_particles_take_the_fluids_linear_density_from_their_ghosts():
+    slope = 0.05  # 1/m
+    s, H = linear_density_solver("mdbc", slope)
+    s.wall_density(0)
+    out = s.host_arrays()
+    rho0, dp = s.params.rho0, s.params.dp
+    x = out["x"]
+    side = (out["kind"] == ParticleKind.WALL) & (x[:, 0] > 0.2) & (x[:, 2] > 0.08) & (x[:, 2] < H - 0.08)
+    assert side.sum() > 20
+    expected = rho0 * (1.0 + slope * (H - x[side, 2]))
+    assert np.allclose(out["rho"][side], expected, rtol=2e-6)
+    floor = (out["kind"] == ParticleKind.WALL) & (x[:, 2] < -2 * dp) & (x[:, 0] > 0.07) & (x[:, 0] < 0.13)
+    assert np.allclose(out["rho"][floor], rho0 * (1.0 + slope * (H - x[floor, 2])), rtol=2e-6)
+    high = (out["kind"] == ParticleKind.WALL) & (x[:, 2] > H + 3.5 * dp)  # no water within a support of its ghost
+    assert np.allclose(out["rho"][high], rho0)
+
+
+def test_the_dynamic_boundary_keeps_its_walls_own_density():
+    s, _ = linear_density_solver("dynamic", 0.05)
+    assert s.ghost is None
+
+
+def test_the_wall_probe_reads_the_fluids_pressure_on_the_face_and_zero_when_dry():
+    slope = 0.05
+    s, H = linear_density_solver("dynamic", slope)
+    probes = [Probe(name="side", type="wall_pressure", point=(0.2, 0.09, 0.12), normal=(-1.0, 0.0, 0.0)),
+              Probe(name="disc", type="wall_pressure", point=(0.2, 0.09, 0.12), normal=(-1.0, 0.0, 0.0),
+                    diameter=0.02),
+              Probe(name="dry", type="wall_pressure", point=(0.2, 0.09, H + 0.05), normal=(-1.0, 0.0, 0.0))]
+    side, disc, dry = WallPressureProbes(s, probes).values()
+    p = s.params
+    rho = p.rho0 * (1.0 + slope * (H - 0.12))
+    assert side == pytest.approx(p.B * ((rho / p.rho0) ** p.gamma - 1.0), rel=1e-4)
+    assert disc == pytest.approx(side, rel=1e-3)  # a disc over a linear field averages to its centre
+    assert dry == 0.0
+
+
+def test_a_sensor_disc_is_sampled_across_its_diameter_on_the_face():
+    pts = disc_points((1.0, 0.0, 0.5), (-1.0, 0.0, 0.0), 0.02, 0.005)
+    assert np.allclose(pts[:, 0], 1.0)
+    assert len(pts) == 13 and np.allclose(pts.mean(axis=0), (1.0, 0.0, 0.5))
+    assert np.max(np.hypot(pts[:, 1], pts[:, 2] - 0.5)) <= 0.01 + 1e-12
+    assert len(disc_points((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.0, 0.005)) == 1
+
+
+@pytest.mark.slow(seconds=380)
+@pytest.mark.parametrize("boundary", ["dynamic", "mdbc"])
+def test_the_wall_pressure_of_water_at_rest_is_hydrostatic(boundary, tmp_path):
+    case = load(STILL)
+    case = variant(case, sph=dataclasses.replace(case.sph, boundary=boundary))
+    s = series(run(case, tmp_path, "cpu"))
+    late = s["time"] >= 0.5 * s["time"][-1]  # settled; averaged over the column's slow oscillation
+    H, rho0, g = case.fluid[0].max[2], case.physics.density, -case.physics.gravity[2]
+    for pr in case.probes:
+        ref = rho0 * g * (H - pr.point[2])
+        assert np.mean(s[pr.name][late]) == pytest.approx(ref, rel=0.01), pr.name
