@@ -204,7 +204,8 @@ class Probe:
 
     name: str = key(doc="column name in probes.csv")
     type: Literal["pressure", "water_height", "front", "wall_pressure"] = key(doc="what is measured")
-    point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point", unit="m")
+    point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point; "
+                           "wall_pressure: the sensor's centre on the wall face", unit="m")
     axis: Axis = key("x", doc="front: direction of travel")
     band: float = key(0.0, doc="front: only particles within this height above point count; 0 = all",
                       unit="m", check=non_negative)

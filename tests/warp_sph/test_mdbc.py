@@ -105,6 +105,14 @@ def test_the_wall_probe_reads_the_fluids_pressure_on_the_face_and_zero_when_dry(
     assert dry == 0.0
 
 
+def test_a_wall_probe_needs_its_walls_normal(tmp_path):
+    text = STILL.read_text().replace("normal = [-1.0, 0.0, 0.0]\n", "", 1)
+    bad = tmp_path / "no_normal.toml"
+    bad.write_text(text)
+    with pytest.raises(CaseError, match=r"probes\[0\]\.normal"):
+        load(bad)
+
+
 def test_a_sensor_disc_is_sampled_across_its_diameter_on_the_face():
     pts = disc_points((1.0, 0.0, 0.5), (-1.0, 0.0, 0.0), 0.02, 0.005)
     assert np.allclose(pts[:, 0], 1.0)

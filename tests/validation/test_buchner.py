@@ -1,0 +1,42 @@
+"""The Buchner (2002) dam break: its reference data and helpers, and its quick validation run."""
+import numpy as np
+import pytest
+
+from sphdem.case import load
+from sphdem.validation.cases import buchner_dambreak as bd
+
+
+def test_the_reference_is_the_digitised_p1_series():
+    T, P = bd.reference()
+    assert len(T) == 98 and np.all(np.diff(T) > 0)
+    assert 2.4 < bd.passing_time(T, P, bd.ARRIVAL) < 2.5  # the impact
+    assert 0.5 < bd.window_mean(T, P, *bd.PLATEAU) < 0.6  # the run-up plateau
+
+
+def test_a_window_mean_is_the_time_mean_of_the_linear_series():
+    T = np.array([0.0, 1.0, 2.0])
+    P = np.array([0.0, 1.0, 0.0])
+    assert bd.window_mean(T, P, 0.0, 2.0) == pytest.approx(0.5, rel=1e-3)
+    assert bd.window_mean(T, P, 0.5, 1.0) == pytest.approx(0.75, rel=1e-3)
+
+
+def test_at_resolution_puts_the_sensor_on_the_wall_face():
+    base = load(bd.HERE / "case.toml")
+    case = bd.at_resolution(base, 15, "dynamic", 6.0)
+    dp = bd.H / 15
+    assert case.sph.dp == pytest.approx(dp) and case.sph.boundary == "dynamic"
+    p1 = next(p for p in case.probes if p.name == "P1")
+    assert p1.point[0] == pytest.approx(80 * dp)  # 5.366 H = 80.49 dp: the tank is built 80 dp long
+    assert p1.point[2] == pytest.approx(0.006)
+    assert case.domain.max[1] == pytest.approx(bd.across(case) * dp)
+    assert case.run.end_time == pytest.approx(6.0 / np.sqrt(9.81 / bd.H))
+
+
+@pytest.mark.slow(seconds=700)
+def test_quick_buchner_case(tmp_path):
+    result = bd.CASE.run(True, "cpu", tmp_path)
+    failed = [f"{m.name}: {m.value:.4g} vs {m.reference:.4g} (error {m.error:.3g} > {m.tolerance:.3g})"
+              for m in result.metrics if not m.passed]
+    assert result.metrics and not failed, failed
+    for _, png in result.plots:
+        assert png.exists() and png.stat().st_size > 1000

@@ -1,0 +1,122 @@
+"""2D dam break against a wall, Buchner (2002) as computed by Marrone et al. (2011): the pressure
+history at sensor P1 on the downstream wall, 0.01 H above the floor, against the experiment.
+
+Checked, with [sph].boundary = "mdbc": the mean of p / (rho g H) over 2 <= T <= 6 (T = t sqrt(g/H))
+within 10 % of the experiment's, the arrival (p first reaching 0.1 rho g H) within 0.1 of the
+experiment's, and the plateau after the impact (3 <= T <= 5.5) within 10 %. The dynamic boundary
+runs beside it for comparison (notes, plots): it reads the same probe. Where more than one dp
+runs, the error of the mean must fall as dp halves.
+"""
+from __future__ import annotations
+
+import dataclasses
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from sphdem.case import load
+
+from ...metrics import CaseResult, Metric, ValidationCase
+from ...runs import run, series, variant
+from ..dambreak import across, passing_time
+from .plots import plot_pressure, plot_surge
+
+HERE = Path(__file__).parent
+REFERENCE = HERE / "buchner_2002_p1.csv"
+H = 0.6  # column height, m
+TANK = 5.366 * H  # tank length, m
+SENSOR_Z = 0.01 * H  # P1's centre above the floor, m
+WINDOW = (2.0, 6.0)  # T range of the checked mean
+PLATEAU = (3.0, 5.5)  # T range of the run-up plateau after the impact
+ARRIVAL = 0.1  # p / (rho g H) taken as the arrival
+SOURCE = "Buchner (2002) P1, digitised (buchner_2002_p1.csv)"
+QUICK = {"resolutions": (10,), "checked": (10,), "end_T": 6.2}  # CI, on the CPU
+FULL = {"resolutions": (15, 30, 60), "checked": (30, 60), "end_T": 6.5}  # for the GPU
+BOUNDARIES = ("mdbc", "dynamic")
+
+
+@cache
+def reference() -> tuple[np.ndarray, np.ndarray]:
+    """The experiment's (T, p / (rho g H)) at P1."""
+    data = np.loadtxt(REFERENCE, delimiter=",", comments="#", skiprows=8)
+    return data[:, 0], data[:, 1]
+
+
+def wall_face(dp: float) -> float:
+    """x of the downstream wall's face: the tank's length in whole dp (as geometry.tank_points builds it)."""
+    return max(1, round(TANK / dp)) * dp
+
+
+def at_resolution(base, n: int, boundary: str, end_T: float):
+    """The case at dp = H/n with ``boundary``, its slice ``across`` dp wide, the sensors on the wall face."""
+    dp = H / n
+    case = variant(base, sph=dataclasses.replace(base.sph, dp=dp, boundary=boundary))
+    top = dp * across(case)
+    mid, face = 0.5 * top, wall_face(dp)
+    where = {"P1": (face, mid, SENSOR_Z), "front": (0.0, mid, 0.0), "runup": (face - 0.5 * dp, mid, 0.0)}
+    g = -base.physics.gravity[2]
+    return variant(case, domain={"max": (base.domain.max[0], top, base.domain.max[2])},
+                   fluid=[dataclasses.replace(b, max=(b.max[0], top, b.max[2])) for b in case.fluid],
+                   walls=[dataclasses.replace(w, max=(w.max[0], top, w.max[2])) for w in case.walls],
+                   probes=[dataclasses.replace(p, point=where[p.name]) for p in case.probes],
+                   run={"end_time": end_T / np.sqrt(g / H)})
+
+
+def window_mean(T: np.ndarray, P: np.ndarray, lo: float, hi: float) -> float:
+    """Time mean of P (linear between samples) over lo <= T <= hi."""
+    t = np.linspace(lo, hi, 4001)
+    return float(np.mean(np.interp(t, T, P)))
+
+
+def pressure_metrics(T: np.ndarray, P: np.ndarray, n: int) -> list[Metric]:
+    """The checked numbers of one run: window and plateau means, arrival."""
+    Tr, Pr = reference()
+    return [
+        Metric(f"mean p / (rho g H) over {WINDOW[0]:g} <= T <= {WINDOW[1]:g}, dp = H/{n}",
+               window_mean(T, P, *WINDOW), window_mean(Tr, Pr, *WINDOW), 0.10, source=SOURCE),
+        Metric(f"plateau mean p / (rho g H) over {PLATEAU[0]:g} <= T <= {PLATEAU[1]:g}, dp = H/{n}",
+               window_mean(T, P, *PLATEAU), window_mean(Tr, Pr, *PLATEAU), 0.10, source=SOURCE),
+        Metric(f"arrival T at p = {ARRIVAL:g} rho g H, dp = H/{n}", passing_time(T, P, ARRIVAL),
+               passing_time(Tr, Pr, ARRIVAL), 0.1, relative=False, source=SOURCE),
+    ]
+
+
+def run_one(base, n: int, boundary: str, end_T: float, device: str, work: Path) -> dict[str, np.ndarray]:
+    """(T, p / (rho g H), front / H, run-up / H) of one run."""
+    case = at_resolution(base, n, boundary, end_T)
+    s = series(run(case, work, device, name=f"{boundary}_H_over_{n}"))
+    g, rho = -case.physics.gravity[2], case.physics.density
+    return {"T": s["time"] * np.sqrt(g / H), "P": s["P1"] / (rho * g * H), "front": s["front"] / H,
+            "runup": s["runup"] / H}
+
+
+def run_case(quick: bool, device: str, work: Path) -> CaseResult:
+    cfg = QUICK if quick else FULL
+    base = load(HERE / "case.toml")
+    res = CaseResult()
+    runs = {(n, b): run_one(base, n, b, cfg["end_T"], device, work) for n in cfg["resolutions"] for b in BOUNDARIES}
+    errors = []
+    for n in cfg["resolutions"]:
+        m = pressure_metrics(runs[n, "mdbc"]["T"], runs[n, "mdbc"]["P"], n)
+        errors.append(m[0].error)
+        if n in cfg["checked"]:
+            res.metrics += m
+        for b in BOUNDARIES:
+            mb = pressure_metrics(runs[n, b]["T"], runs[n, b]["P"], n)
+            res.notes.append(f"{b}, dp = H/{n}: " + "; ".join(
+                f"{x.name.split(',')[0]} {x.value:.3f} (exp. {x.reference:.3f}, error "
+                f"{100 * x.error if x.relative else x.error:.{1 if x.relative else 3}f}{' %' if x.relative else ''})"
+                for x in mb))
+    ns = cfg["resolutions"]
+    for k in range(1, len(ns)):
+        res.metrics.append(Metric(f"error of the mean, e(H/{ns[k]}) / e(H/{ns[k - 1]})", errors[k] / errors[k - 1],
+                                  1.0, 0.0, relative=False, kind="max", source="falls as dp halves"))
+    res.plots.append(("P1 pressure against Buchner (2002), both boundaries", plot_pressure(runs, reference(), work)))
+    res.plots.append(("surge front and wall run-up", plot_surge(runs, work)))
+    res.notes.append(f"sensor P1 at {SENSOR_Z:g} m above the floor on the wall face, averaged over 8.4 mm; "
+                     f"probe interval {base.output.probe_interval:g} s; c0 = 10 sqrt(2 g H)")
+    return res
+
+
+CASE = ValidationCase("buchner_dambreak", "2D dam break: wall pressure at P1 against Buchner (2002)", run_case)
