@@ -4,7 +4,7 @@ The fluid's density is extrapolated to points on the face, first-order corrected
 beside it (as the modified dynamic boundary's ghost points, :mod:`.kernels_mdbc`), and its pressure
 averaged over the sensor's disc. The same probe serves both boundaries ([sph].boundary), so they are
 compared on the same footing: what the fluid next to the wall carries, not what the boundary
-particles behind it hold. A face the fluid fills to less than WET_FRACTION of a kernel reads 0.
+particles behind it hold. A face the fluid fills to less than WET_FRACTION of a kernel reads 0 (dry).
 """
 from __future__ import annotations
 
@@ -14,8 +14,10 @@ import warp as wp
 from . import kernels_wall_probes as kw
 
 #: sum V_b W at a face point below which the sensor is dry: about 0.5 with water filling the half
-#: space in front of a plane wall, 0.25 in a corner; a thin surge tip wets it
-WET_FRACTION = 0.1
+#: space in front of a plane wall, 0.25 in a corner; a dynamic boundary holds the water off its
+#: walls by more than dp at coarse dp (1.3 dp off both faces of a floor corner, sum 0.05, in the
+#: dam break at H/10), and the sensor still reads the water in front of it there
+WET_FRACTION = 0.02
 
 
 def disc_points(centre, normal, diameter: float, spacing: float) -> np.ndarray:

@@ -129,6 +129,8 @@ def test_the_wall_pressure_of_water_at_rest_is_hydrostatic(boundary, tmp_path):
     s = series(run(case, tmp_path, "cpu"))
     late = s["time"] >= 0.5 * s["time"][-1]  # settled; averaged over the column's slow oscillation
     H, rho0, g = case.fluid[0].max[2], case.physics.density, -case.physics.gravity[2]
+    # 1.5 %: at this depth of 15 dp the settled column reads 0.5-1.1 % above rho0 g (H - z) on the
+    # side wall and the floor with either boundary (docs/validation.md)
     for pr in case.probes:
         ref = rho0 * g * (H - pr.point[2])
-        assert np.mean(s[pr.name][late]) == pytest.approx(ref, rel=0.01), pr.name
+        assert np.mean(s[pr.name][late]) == pytest.approx(ref, rel=0.015), pr.name

@@ -3,7 +3,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ...runs import figure
+
+SMOOTH_T = 0.1  #: width (in T) of the running mean drawn over each run's raw samples
+
+
+def running_mean(T: np.ndarray, P: np.ndarray, width: float) -> np.ndarray:
+    """Mean of P over the samples within width/2 of each sample's T."""
+    c = np.concatenate([[0.0], np.cumsum(P)])
+    lo = np.searchsorted(T, T - 0.5 * width)
+    hi = np.searchsorted(T, T + 0.5 * width, side="right")
+    return (c[hi] - c[lo]) / (hi - lo)
 
 
 def plot_pressure(runs: dict, reference, work: Path) -> Path:
@@ -15,7 +27,9 @@ def plot_pressure(runs: dict, reference, work: Path) -> Path:
         ax.plot(*reference, "k.", ms=4, label="Buchner (2002)")
         for (n, bb), r in sorted(runs.items()):
             if bb == b:
-                ax.plot(r["T"], r["P"], lw=1, label=f"SPH, dp = H/{n}")
+                raw = ax.plot(r["T"], r["P"], lw=0.5, alpha=0.35)[0]
+                ax.plot(r["T"], running_mean(r["T"], r["P"], SMOOTH_T), lw=1.2, color=raw.get_color(),
+                        label=f"SPH, dp = H/{n} (running mean over T {SMOOTH_T:g})")
         ax.set(title=f"boundary = {b}", xlabel="T = t sqrt(g/H)", xlim=(1.5, max(r["T"][-1] for r in runs.values())),
                ylim=(-0.2, 2.0))
         ax.legend(fontsize=8)
