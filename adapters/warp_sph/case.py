@@ -78,7 +78,10 @@ class Sph:
     diffusion_delta: float = key(0.1, doc="density diffusion coefficient delta", check=in_range(0.0, 1.0))
     artificial_viscosity: float = key(0.0, doc="Monaghan artificial viscosity alpha (0 = off)",
                                       check=in_range(0.0, 1.0))
-    boundary: Literal["dynamic"] = key("dynamic", doc="wall model: dynamic boundary particles (Crespo et al. 2007)")
+    boundary: Literal["dynamic", "mdbc"] = key(
+        "dynamic", doc="wall model: dynamic boundary particles (Crespo et al. 2007), or mdbc: each boundary "
+        "particle takes the fluid's density and pressure from its ghost point mirrored across the wall surface, "
+        "first-order corrected (English et al. 2022; tank, block and plane walls)")
     wall_layers: int = key(0, doc="boundary particle layers; 0 = enough to cover the support", check=non_negative)
     integrator: Literal["symplectic", "verlet"] = key(
         "symplectic", doc="time integration: symplectic (2 force passes/step) or Verlet (1 pass/step)")
@@ -235,13 +238,18 @@ class Probe:
     inside [min, max] when given) and its moment about ``point``, columns NAME_fx, NAME_fy,
     NAME_fz (N) and NAME_mx, NAME_my, NAME_mz (N m); the same pair terms the fluid feels
     from the wall, with the sign reversed, so the two balance exactly.
+    wall_pressure: what a flush pressure transducer at ``point`` on a wall face reads: the fluid's
+    pressure extrapolated (first order) onto the face, averaged over a disc of ``diameter``
+    (0 = a point) perpendicular to ``normal``; 0 while the face is dry. It samples every
+    output.probe_interval (the transducer's sampling interval).
     """
 
     name: str = key(doc="column name in probes.csv (the stem of the columns of a pressure_line or force)")
-    type: Literal["pressure", "water_height", "front", "pressure_line", "force"] = key(
+    type: Literal["pressure", "water_height", "front", "pressure_line", "force", "wall_pressure"] = key(
         doc="what is measured (docs/output.md lists the columns of each type)")
     point: Vec3 = key(doc="pressure: the point; water_height: gauge foot; front: reference point; "
-                          "pressure_line: the first end; force: the point the moment is taken about", unit="m")
+                          "pressure_line: the first end; force: the point the moment is taken about; "
+                          "wall_pressure: the sensor's centre on the wall face", unit="m")
     axis: Axis = key("x", doc="front: direction of travel")
     band: float = key(0.0, doc="front: only particles within this height above point count; 0 = all",
                       unit="m", check=non_negative)
@@ -252,8 +260,16 @@ class Probe:
     min: Vec3 | None = key(None, doc="force: only the wall's particles inside [min, max] count (a face of a tank, "
                            "the base of a caisson); a box fixed in space; unset = all of them", unit="m")
     max: Vec3 | None = key(None, doc="force: upper corner of that box", unit="m")
+    normal: Vec3 | None = key(None, doc="wall_pressure: the wall's normal, pointing into the fluid")
+    diameter: float = key(0.0, doc="wall_pressure: the sensor's diameter, averaged over; 0 = a point",
+                          unit="m", check=non_negative)
 
     def validate(self, path):
+        if self.type == "wall_pressure":
+            if self.normal is None:
+                raise CaseError(f"{path}.normal", "required for a wall_pressure probe")
+            if math.sqrt(sum(c * c for c in self.normal)) == 0:
+                raise CaseError(f"{path}.normal", "must not be zero")
         if self.type == "pressure_line" and self.end is None:
             raise CaseError(f"{path}.end", "required for a pressure_line probe")
         if self.type == "force":

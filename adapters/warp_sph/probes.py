@@ -13,6 +13,7 @@ import warp as wp
 from sphdem.errors import CaseError
 
 from . import kernels_probes as kp
+from .wall_probes import WallPressureSampler
 
 
 def _vec3_array(rows, device):
@@ -155,7 +156,7 @@ class ForceSampler:
 
 
 SAMPLERS = {"pressure": PointSampler, "water_height": PointSampler, "pressure_line": PointSampler,
-            "front": FrontSampler, "force": ForceSampler}
+            "front": FrontSampler, "force": ForceSampler, "wall_pressure": WallPressureSampler}
 
 
 class Probes:
