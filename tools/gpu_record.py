@@ -35,7 +35,7 @@ ROWS = [
     ("bench coupled, N = 1: exchange", "coupled_N1_exchange_ms", "ms", ""),
     ("bench overflow (full), permeable: ms per SPH step", "overflow_permeable_ms_per_step", "ms", "<= 1.0"),
     ("bench overflow (full), impermeable: ms per SPH step", "overflow_impermeable_ms_per_step", "ms", "<= 1.0"),
-    ("CPU vs CUDA, dam break: max |dx|", "cpu_cuda_max_dx_m", "m", ""),
+    ("CPU vs CUDA, dam break: largest position difference", "cpu_cuda_max_dx_m", "m", ""),
     ("CUDA tests passed / failed", "cuda_tests_passed", "", ""),
 ]
 
@@ -54,12 +54,14 @@ def table(record: dict) -> str:
     lines = [f"{record['card']}, warp-lang {record['warp']}, {record['date']}, commit {record['commit']}"
              + (f" beside commit {base['commit']}" if base.get("commit") else "")
              + ": `tools/gpu_check.sh` (docs/bench/gpu-latest.json).", "",
-             "| figure | this commit | baseline | target |", "|---|---:|---:|---:|"]
+             "| figure | this commit |" + (" baseline |" if base else "") + " target |",
+             "|---|---:|" + ("---:|" if base else "") + "---:|"]
     for label, key, unit, target in ROWS:
         mine = record.get(key)
         if key == "cuda_tests_passed" and mine is not None:
             mine = f"{mine} / {record.get('cuda_tests_failed', 0)}"
-        lines.append(f"| {label} | {cell(mine, unit)} | {cell(base.get(key), unit) if base else ''} | {target} |")
+        theirs = f" {cell(base.get(key), unit)} |" if base else ""
+        lines.append(f"| {label} | {cell(mine, unit)} |{theirs} {target} |")
     if gpusph is None:
         lines += ["", f"GPUSPH was not rebuilt in this check: the 1.5x target is taken against its "
                   f"{GPUSPH_ACROSS_RUNS} ms per step measured on an H100 in an earlier run (a ratio across runs)."]

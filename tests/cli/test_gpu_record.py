@@ -31,3 +31,8 @@ def test_only_the_text_between_the_markers_is_replaced():
     assert new == f"head\n{gpu_record.BEGIN}\nnew table\n{gpu_record.END}\ntail\n"
     with pytest.raises(SystemExit, match="markers"):
         gpu_record.with_table("no markers", "x")
+
+
+def test_the_performance_table_is_the_latest_record():
+    assert gpu_record.LATEST.is_file()
+    assert gpu_record.main(["check"]) == 0
