@@ -11,6 +11,7 @@ dp halves.
 from __future__ import annotations
 
 import dataclasses
+import math
 from functools import cache
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
 from ...runs import run, series, variant
-from ..dambreak import across, passing_time
+from ..dambreak import passing_time
 from .plots import plot_pressure, plot_surge
 
 HERE = Path(__file__).parent
@@ -36,11 +37,19 @@ SOURCE = "Buchner (2002) P1, digitised (buchner_2002_p1.csv)"
 # them. At H/10 the surge reaches the wall 0.36 late with mdbc (docs/validation.md), so the quick
 # check reports the arrival and checks the pressure levels only; the full set checks all three,
 # as the issue asks
+# The full set runs both boundaries side by side; the quick one (CI) the checked boundary alone
 FULL = {"resolutions": (15, 30, 60), "checked": (30, 60), "end_T": 6.5,  # for the GPU
-        "mean": 0.10, "plateau": 0.10, "arrival": 0.1, "checks": ("mean", "plateau", "arrival")}
+        "mean": 0.10, "plateau": 0.10, "arrival": 0.1, "checks": ("mean", "plateau", "arrival"),
+        "boundaries": ("mdbc", "dynamic")}
 QUICK = {"resolutions": (10,), "checked": (10,), "end_T": 6.2,  # CI, on the CPU
-         "mean": 0.10, "plateau": 0.10, "arrival": 0.1, "checks": ("mean", "plateau")}
-BOUNDARIES = ("mdbc", "dynamic")
+         "mean": 0.10, "plateau": 0.10, "arrival": 0.1, "checks": ("mean", "plateau"), "boundaries": ("mdbc",)}
+SLICE_SUPPORTS = 2.0  #: the periodic slice's width in kernel supports (the least the solver takes)
+
+
+def across(case) -> int:
+    """Particles across the periodic slice: two kernel supports and one dp more (7 at a support
+    of 3 dp); the flow is two-dimensional, so the slice needs only what the sums need."""
+    return math.ceil(SLICE_SUPPORTS * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
 
 
 @cache
@@ -102,14 +111,15 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
     cfg = QUICK if quick else FULL
     base = load(HERE / "case.toml")
     res = CaseResult()
-    runs = {(n, b): run_one(base, n, b, cfg["end_T"], device, work) for n in cfg["resolutions"] for b in BOUNDARIES}
+    runs = {(n, b): run_one(base, n, b, cfg["end_T"], device, work) for n in cfg["resolutions"]
+            for b in cfg["boundaries"]}
     errors = []
     for n in cfg["resolutions"]:
         m = pressure_metrics(runs[n, "mdbc"]["T"], runs[n, "mdbc"]["P"], n, cfg)
         errors.append(m["mean"].error)
         if n in cfg["checked"]:
             res.metrics += [m[k] for k in cfg["checks"]]
-        for b in BOUNDARIES:
+        for b in cfg["boundaries"]:
             mb = pressure_metrics(runs[n, b]["T"], runs[n, b]["P"], n).values()
             res.notes.append(f"{b}, dp = H/{n}: " + "; ".join(
                 f"{x.name.split(',')[0]} {x.value:.3f} (exp. {x.reference:.3f}, error "
@@ -119,7 +129,8 @@ def run_case(quick: bool, device: str, work: Path) -> CaseResult:
     for k in range(1, len(ns)):
         res.metrics.append(Metric(f"error of the mean, e(H/{ns[k]}) / e(H/{ns[k - 1]})", errors[k] / errors[k - 1],
                                   1.0, 0.0, relative=False, kind="max", source="falls as dp halves"))
-    res.plots.append(("P1 pressure against Buchner (2002), both boundaries", plot_pressure(runs, reference(), work)))
+    res.plots.append((f"P1 pressure against Buchner (2002), boundary {' and '.join(cfg['boundaries'])}",
+                      plot_pressure(runs, reference(), work)))
     res.plots.append(("surge front and wall run-up", plot_surge(runs, work)))
     res.notes.append(f"sensor P1 at {SENSOR_Z:g} m above the floor on the wall face, averaged over 8.4 mm; "
                      f"probe interval {base.output.probe_interval:g} s; c0 = 10 sqrt(2 g H)")
