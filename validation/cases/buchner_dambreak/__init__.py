@@ -11,7 +11,6 @@ dp halves.
 from __future__ import annotations
 
 import dataclasses
-import math
 from functools import cache
 from pathlib import Path
 
@@ -21,7 +20,7 @@ from sphdem.case import load
 
 from ...metrics import CaseResult, Metric, ValidationCase
 from ...runs import run, series, variant
-from ..dambreak import passing_time
+from ..dambreak import across, passing_time
 from .plots import plot_pressure, plot_surge
 
 HERE = Path(__file__).parent
@@ -43,13 +42,6 @@ FULL = {"resolutions": (15, 30, 60), "checked": (30, 60), "end_T": 6.5,  # for t
         "boundaries": ("mdbc", "dynamic")}
 QUICK = {"resolutions": (10,), "checked": (10,), "end_T": 6.2,  # CI, on the CPU
          "mean": 0.10, "plateau": 0.10, "arrival": 0.1, "checks": ("mean", "plateau"), "boundaries": ("mdbc",)}
-SLICE_SUPPORTS = 2.0  #: the periodic slice's width in kernel supports (the least the solver takes)
-
-
-def across(case) -> int:
-    """Particles across the periodic slice: two kernel supports and one dp more (7 at a support
-    of 3 dp); the flow is two-dimensional, so the slice needs only what the sums need."""
-    return math.ceil(SLICE_SUPPORTS * case.sph.support / case.sph.dp * (1 - 1e-9)) + 1
 
 
 @cache
