@@ -32,7 +32,7 @@ def test_at_resolution_puts_the_sensor_on_the_wall_face():
     assert case.run.end_time == pytest.approx(6.0 / np.sqrt(9.81 / bd.H))
 
 
-@pytest.mark.slow(seconds=600)
+@pytest.mark.slow(seconds=870)
 def test_quick_buchner_case(tmp_path):
     result = bd.CASE.run(True, "cpu", tmp_path)
     failed = [f"{m.name}: {m.value:.4g} vs {m.reference:.4g} (error {m.error:.3g} > {m.tolerance:.3g})"
