@@ -59,10 +59,15 @@ class CellList:
         self.offsets = wp.zeros(self.ncells + 1, dtype=wp.int32, device=device)
         self.n = 0
 
-    def build(self, x: wp.array, n: int) -> None:
-        """Sort particles 0..n-1 by the cell of ``x`` and compute the cell offsets."""
+    def build(self, x: wp.array, n: int, kind: wp.array | None = None, left_out: int = -1) -> None:
+        """Sort particles 0..n-1 by the cell of ``x`` and compute the cell offsets; with ``kind``,
+        particles of kind ``left_out`` sort after every cell and lie in none."""
         self.n = n
-        wp.launch(kc.cell_keys, dim=n, inputs=[x, self.grid], outputs=[self.keys, self.perm], device=self.device)
+        if kind is None:
+            wp.launch(kc.cell_keys, dim=n, inputs=[x, self.grid], outputs=[self.keys, self.perm], device=self.device)
+        else:
+            wp.launch(kc.cell_keys_except, dim=n, inputs=[x, kind, left_out, self.grid, self.ncells],
+                      outputs=[self.keys, self.perm], device=self.device)
         wp.utils.radix_sort_pairs(self.keys, self.perm, n)
         wp.launch(kc.cell_offsets, dim=self.ncells + 1, inputs=[self.keys, n], outputs=[self.offsets],
                   device=self.device)

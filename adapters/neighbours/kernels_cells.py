@@ -15,6 +15,19 @@ def cell_keys(x: wp.array(dtype=wp.vec3), g: Grid, keys: wp.array(dtype=wp.int32
 
 
 @wp.kernel
+def cell_keys_except(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), left_out: int, g: Grid,
+                     beyond: int, keys: wp.array(dtype=wp.int32), perm: wp.array(dtype=wp.int32)):
+    # cell_keys, with particles of kind ``left_out`` given the key ``beyond`` (the number of cells):
+    # they sort after every cell, so no neighbour range ever holds them
+    i = wp.tid()
+    if kind[i] == left_out:
+        keys[i] = beyond
+    else:
+        keys[i] = linear_cell(g, cell_coord(g, x[i]))
+    perm[i] = i
+
+
+@wp.kernel
 def cell_offsets(keys: wp.array(dtype=wp.int32), n: int, offsets: wp.array(dtype=wp.int32)):
     # offsets[c] = first sorted index whose key >= c, for c = 0..ncells: one thread per cell,
     # a binary search of the sorted keys (no atomics, deterministic). One thread per particle

@@ -3,9 +3,6 @@ from typing import Any
 
 import warp as wp
 
-from sphdem.adapters.fluid_solver import REMOVED
-from sphdem.adapters.neighbours.cells import Grid, cell_coord, linear_cell
-
 wp.set_module_options({"enable_backward": False})
 
 
@@ -13,19 +10,6 @@ wp.set_module_options({"enable_backward": False})
 def gather(src: wp.array(dtype=Any), perm: wp.array(dtype=wp.int32), dst: wp.array(dtype=Any)):
     i = wp.tid()
     dst[i] = src[perm[i]]
-
-
-@wp.kernel
-def cell_keys_in_play(x: wp.array(dtype=wp.vec3), kind: wp.array(dtype=wp.int32), g: Grid, beyond: int,
-                      keys: wp.array(dtype=wp.int32), perm: wp.array(dtype=wp.int32)):
-    # the cell list's keys, removed particles given the key ``beyond`` (the number of cells): they
-    # sort after every cell, so no neighbour range ever holds them
-    i = wp.tid()
-    if kind[i] == REMOVED:
-        keys[i] = beyond
-    else:
-        keys[i] = linear_cell(g, cell_coord(g, x[i]))
-    perm[i] = i
 
 
 @wp.kernel

@@ -16,7 +16,6 @@ import numpy as np
 import warp as wp
 
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, FluidState, Neighbours, ParticleKind
-from sphdem.adapters.neighbours import kernels_cells as kc
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
 from sphdem.adapters.neighbours.neighbour_list import NeighbourList, list_capacity
 from sphdem.adapters.neighbours.wendland import kernel_constants
@@ -271,15 +270,10 @@ class SphSolver(FluidSolver):
 
     def _build_cells(self, x: wp.array) -> None:
         """The cell list of positions ``x``; removed particles sort after every cell (in none)."""
-        c = self.cells
-        if not self.removing:
-            c.build(x, self.n)
-            return
-        c.n = self.n
-        wp.launch(kg.cell_keys_in_play, dim=self.n, inputs=[x, self.state.kind, self.grid, c.ncells],
-                  outputs=[c.keys, c.perm], device=self.device)
-        wp.utils.radix_sort_pairs(c.keys, c.perm, self.n)
-        wp.launch(kc.cell_offsets, dim=c.ncells + 1, inputs=[c.keys, self.n], outputs=[c.offsets], device=self.device)
+        if self.removing:
+            self.cells.build(x, self.n, self.state.kind, int(ParticleKind.REMOVED))
+        else:
+            self.cells.build(x, self.n)
 
     def sort_if_due(self) -> None:
         """Every step without a skin; with one, when a particle may leave it or the interval is up.
