@@ -65,6 +65,26 @@ def placed_triangles(wall, base_dir: Path, key: str) -> np.ndarray:
     return tris + np.asarray(wall.offset, dtype=float)
 
 
+#: (triangles, surface) of each stl wall read, by wall, file and the file's modification time: the
+#: resources check, the wall builder and the fluid builder read and check each mesh once
+_SURFACES: dict = {}
+
+
+def wall_surface(case, index: int) -> tuple[np.ndarray, "Surface"]:
+    """The placed triangles of the ``stl`` wall ``case.walls[index]`` and their closed :class:`Surface`."""
+    wall, path = case.walls[index], f"walls[{index}]"
+    file = Path(case.base_dir) / wall.file
+    try:
+        stamp = file.stat().st_mtime_ns
+    except OSError:
+        stamp = None  # read_triangles names the missing file
+    key = (repr(wall), str(file.resolve()), stamp)
+    if stamp is None or key not in _SURFACES:
+        tris = placed_triangles(wall, case.base_dir, f"{path}.file")
+        _SURFACES[key] = (tris, closed_surface(tris, f"{path}.file", str(file)))
+    return _SURFACES[key]
+
+
 @dataclass
 class Surface:
     """A closed, outward-oriented triangle mesh with the angle-weighted pseudo-normals of its
@@ -208,9 +228,8 @@ def mesh_solid(case, index: int, points: np.ndarray, dp: float) -> np.ndarray:
     its side, in the band (depth within dp +- sqrt(3)/2 dp), and nearer than D, while every point
     on the other side lies D or farther.
     """
-    wall, path = case.walls[index], f"walls[{index}]"
-    tris = placed_triangles(wall, case.base_dir, f"{path}.file")
-    surface = closed_surface(tris, f"{path}.file", str(Path(case.base_dir) / wall.file))
+    wall = case.walls[index]
+    tris, surface = wall_surface(case, index)
     lo, hi = tris.reshape(-1, 3).min(axis=0), tris.reshape(-1, 3).max(axis=0)
     boxed = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1))
     reach = BAND * dp
@@ -251,8 +270,7 @@ def lattice_origin(case, wall) -> np.ndarray:
 def mesh_wall_points(case, index: int, dp: float, layers: int) -> np.ndarray:
     """Boundary particles (n, 3) of the ``stl`` wall ``case.walls[index]``, in lattice order."""
     wall, path = case.walls[index], f"walls[{index}]"
-    tris = placed_triangles(wall, case.base_dir, f"{path}.file")
-    surface = closed_surface(tris, f"{path}.file", str(Path(case.base_dir) / wall.file))
+    tris, surface = wall_surface(case, index)
     reach = layers * dp
     lo, hi = tris.reshape(-1, 3).min(axis=0), tris.reshape(-1, 3).max(axis=0)
     if wall.solid == "outside":
