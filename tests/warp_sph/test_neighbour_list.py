@@ -29,13 +29,18 @@ def test_the_list_holds_each_neighbour_once(device, tmp_path):
         assert len(set(row)) == len(row) and i not in row
 
 
-def test_without_a_skin_the_listed_pass_is_the_cell_pass(device, tmp_path):
-    runs = {}
+def both_searches(tmp_path, device, skin: float, until: float):
+    """(state, steps) of the run to ``until`` over the cells, then over the list."""
+    runs = []
     for search in ("cells", "list"):
-        s = solver(tmp_path, device, 0.0, search)
-        s.advance(0.02)
-        runs[search] = (s.host_arrays(), s.steps)
-    (a, steps), (b, steps_list) = runs["cells"], runs["list"]
+        s = solver(tmp_path, device, skin, search)
+        s.advance(until)
+        runs.append((s.host_arrays(), s.steps))
+    return runs
+
+
+def test_without_a_skin_the_listed_pass_is_the_cell_pass(device, tmp_path):
+    (a, steps), (b, steps_list) = both_searches(tmp_path, device, 0.0, 0.02)
     assert steps == steps_list > 100
     if device == "cpu":  # the same terms in the same order
         for k in ("x", "v", "rho"):
@@ -45,12 +50,7 @@ def test_without_a_skin_the_listed_pass_is_the_cell_pass(device, tmp_path):
 
 
 def test_with_a_skin_the_listed_pass_agrees_to_round_off(device, tmp_path):
-    runs = {}
-    for search in ("cells", "list"):
-        s = solver(tmp_path, device, 0.1, search)
-        s.advance(0.05)
-        runs[search] = (s.host_arrays(), s.steps)
-    (a, steps), (b, steps_list) = runs["cells"], runs["list"]
+    (a, steps), (b, steps_list) = both_searches(tmp_path, device, 0.1, 0.05)
     assert steps == steps_list > 300
     assert np.array_equal(a["id"], b["id"])
     assert np.abs(a["x"] - b["x"]).max() < 1e-6  # m, dp = 6 mm
