@@ -163,12 +163,13 @@ def profile(c: "Checkout", timed: list[str], case_dir: Path | None, left) -> dic
         for search in ("cells", "list"):
             got.update(parse_profile(c.run(f"profile-sph-{search}", [tool, "sph", "--reach", "3", "--steps", "20",
                                                                    "--neighbours", search], left()), f"sph_{search}"))
+    # coupled steps without a CUDA graph: a graph's replay is one activity, plain launches split it
     if "coupled" in timed:
-        got.update(parse_profile(c.run("profile-coupled", [tool, "coupled"], left()), "coupled"))
+        got.update(parse_profile(c.run("profile-coupled", [tool, "coupled", "--graph", "off"], left()), "coupled"))
     for model in ("permeable", "impermeable") if case_dir is not None else ():
         f = case_dir / f"overflow_full_{model}.toml"
-        got.update(parse_profile(c.run(f"profile-overflow-{model}", [tool, "overflow", "--case", str(f)], left()),
-                                 f"overflow_{model}"))
+        got.update(parse_profile(c.run(f"profile-overflow-{model}", [tool, "overflow", "--case", str(f), "--graph",
+                                                                     "off"], left()), f"overflow_{model}"))
     return got
 
 

@@ -1,8 +1,8 @@
 """GPU time per kernel in one step of the benchmark cases (CUDA activity timing).
 
     python tools/profile_kernels.py sph [--dp 0.0034] [--reach 2] [--sort-skin 0.1] [--neighbours list]
-    python tools/profile_kernels.py coupled [--dp 0.0058]
-    python tools/profile_kernels.py overflow --case CASE.toml
+    python tools/profile_kernels.py coupled [--dp 0.0058] [--graph off]
+    python tools/profile_kernels.py overflow --case CASE.toml [--graph off]
 
 Prints, per kernel or copy, the GPU time per step (ms), launches per step and share, sorted by
 time, plus the sum and the wall time of the same steps. A development tool: the figures that
@@ -65,6 +65,9 @@ def main() -> int:
     ap.add_argument("--exchange", type=int, default=1, help="SPH steps per exchange (coupled, overflow)")
     ap.add_argument("--sort-skin", type=float, default=0.1, help="sph: [sph].sort_skin in dp")
     ap.add_argument("--neighbours", default="cells", help="sph: [sph].neighbour_search (cells, list)")
+    ap.add_argument("--graph", default="off", choices=["off", "on"],
+                    help="coupled, overflow: [coupling].cuda_graph (a graph's replay is one activity, so off splits "
+                         "it into its kernels)")
     a = ap.parse_args()
     from sphdem.adapters.warp_sph.solver import SphSolver
     from sphdem.benches.sph import CASE
@@ -87,15 +90,16 @@ def main() -> int:
             from sphdem.validation.runs import variant
 
             if a.what == "coupled":
-                case = bed_case(a.dp or 0.0058, 50_000, "warp_dem", a.exchange)
+                case = bed_case(a.dp or 0.0058, 50_000, "warp_dem", a.exchange, graph=a.graph == "on")
             else:
-                case = variant(load(a.case), coupling={"settle_time": 0.0, "sph_steps_per_exchange": a.exchange})
+                case = variant(load(a.case), coupling={"settle_time": 0.0, "sph_steps_per_exchange": a.exchange,
+                                                       "cuda_graph": a.graph == "on"})
             sim = CoupledSimulation(case, a.device, work / "run")
             try:
                 sim.solver.end_steps_at(math.inf)
                 intervals = max(1, a.steps // a.exchange)  # whole exchange intervals, per SPH step below
                 res, wall = profile(sim.stepper.interval, intervals, a.device)
-                report(f"{a.what}, {sim.solver.n} SPH + {sim.dem.n} DEM", res, wall / a.exchange,
+                report(f"{a.what}, {sim.solver.n} SPH + {sim.dem.n} DEM, graph {a.graph}", res, wall / a.exchange,
                        intervals * a.exchange)
             finally:
                 sim.close()
