@@ -23,6 +23,7 @@ import numpy as np
 
 from sphdem.errors import InputError
 from sphdem.validation.crosscheck import CrossCheck, Report, Run, run_crosscheck
+from sphdem.devices import device_arg
 
 SHIPPED = ("dem_impact", "dem_incline", "dem_settling", "dem_collapse", "dem_stone")
 
@@ -36,7 +37,7 @@ def shipped(name: str) -> CrossCheck | None:
 def run_case(source: str, runs: list[Run] | None, device: str | None, out_dir: Path, **options) -> Report:
     """Cross-check one case, a shipped name or a case file, on ``device`` (None: CUDA if there is
     one); ``options`` are those of :func:`~sphdem.validation.crosscheck.run_crosscheck`."""
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     return run_crosscheck(shipped(source) or source, runs, device or default_device(), out_dir, **options)
 
@@ -55,7 +56,7 @@ def add_arguments(parser):
     parser.add_argument("--interval", type=float, default=None, help="sampling interval, s")
     parser.add_argument("--tolerance", type=float, default=0.03, help="tolerance of the generic metrics")
     parser.add_argument("--quick", action="store_true", help="the shipped cases' small variants")
-    parser.add_argument("--device", choices=["cpu", "cuda"], default=None, help="Warp device")
+    parser.add_argument("--device", type=device_arg, default=None, help="Warp device")
     parser.add_argument("--out", default="out/crosscheck", help="report folder (one sub-folder per case)")
     parser.add_argument("--save-trajectories", action="store_true", help="also write each code's trajectory")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
@@ -92,7 +93,7 @@ def export_initial(source: str, path: Path, quick: bool) -> Path:
 
 
 def main(args) -> int:
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     if args.export_initial:
         path = export_initial(args.cases[0], Path(args.export_initial), args.quick)

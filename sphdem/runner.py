@@ -23,6 +23,7 @@ from .output.folder import check_writable, checkpoint_time, clear_for_new_run, f
 from .progress import Progress
 from .resources import check_resources
 from .schema import dumps
+from sphdem.devices import default_device, device_arg
 
 #: wall time between the progress ticks of a run advanced in pieces, s
 TICK = 1.0
@@ -73,12 +74,6 @@ def end_time(case: Case) -> float:
     if case.run is not None:
         return case.run.end_time
     return case.dem.end_time
-
-
-def default_device() -> str:
-    import warp as wp
-
-    return "cuda" if wp.is_cuda_available() else "cpu"
 
 
 def _events(interval: float, end: float):
@@ -346,7 +341,7 @@ def add_arguments(parser):
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = EXIT_CODES
     parser.add_argument("case", help="case file (TOML)")
-    parser.add_argument("--device", choices=["cpu", "cuda"], default=None,
+    parser.add_argument("--device", type=device_arg, default=None,
                         help="Warp device (default: cuda when available, else cpu)")
     parser.add_argument("--out", default=None, help="output folder (default: out/<case name>)")
     again = parser.add_mutually_exclusive_group()
@@ -359,11 +354,6 @@ def add_arguments(parser):
 def main(args) -> int:
     case = load(args.case)
     device = args.device or default_device()
-    if device == "cuda":
-        import warp as wp
-
-        if not wp.is_cuda_available():
-            raise InputError("--device cuda: no CUDA device is available on this machine")
     out = Path(args.out) if args.out else Path("out") / case.case.name
     run_case(case, device, out, resume=args.resume, force=args.force)
     return 0

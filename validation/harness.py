@@ -21,6 +21,7 @@ from . import cases as cases_pkg
 from .metrics import CaseResult, ValidationCase
 from .report import write_html
 from . import runs
+from sphdem.devices import device_arg
 
 
 def discover() -> list[ValidationCase]:
@@ -131,14 +132,14 @@ def run_all(quick: bool, device: str, out_dir: Path, only: list[str] | None = No
 
 def add_arguments(parser):
     parser.add_argument("--quick", action="store_true", help="coarse versions that fit 2 CPU cores (CI)")
-    parser.add_argument("--device", choices=["cpu", "cuda"], default=None, help="Warp device")
+    parser.add_argument("--device", type=device_arg, default=None, help="Warp device")
     parser.add_argument("--out", default="report", help="report folder (default: report)")
     parser.add_argument("--case", action="append", metavar="NAME",
                         help="run only this case (repeatable): " + ", ".join(case_names()))
 
 
 def main(args) -> int:
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     device = args.device or default_device()
     report = run_all(args.quick, device, Path(args.out), args.case)

@@ -25,10 +25,11 @@ from sphdem.couplers.step import CoupledStep
 from sphdem.timing import ms_per_call
 
 from .sph import CASE as SPH_CASE
+from sphdem.devices import device_arg
 
 
 def add_arguments(parser):
-    parser.add_argument("--device", default=None, help="Warp device (default: cuda if available)")
+    parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if available)")
     parser.add_argument("--dp", type=float, default=0.0058, help="SPH spacing, m (5.8 mm ~ 1 M particles)")
     parser.add_argument("--spheres", type=int, default=50_000, help="DEM spheres in the bed (about)")
     parser.add_argument("--engine", default="warp_dem", help="warp_dem, liggghts or both (comma list)")
@@ -141,7 +142,7 @@ def split_times(sim: CoupledSimulation, device: str, steps: int, part_calls: int
 
 
 def main(args) -> int:
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     device = args.device or default_device()
     print(f"sphdem bench coupled on {device} ({wp.get_device(device).name}), warp {wp.config.version}")

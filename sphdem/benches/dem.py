@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+from sphdem.devices import device_arg
 
 R = 0.36
 DT = 7.5e-4  # contact time (wall) / 52
@@ -87,7 +88,7 @@ def measure(n: int, engine: str, device: str, steps: int, settle: float, ranks: 
 
 
 def add_arguments(parser):
-    parser.add_argument("--device", choices=["cpu", "cuda"], default=None, help="Warp device (default: cuda if any)")
+    parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if any)")
     parser.add_argument("--sizes", default="100000,1000000", help="Warp DEM bed sizes, comma separated")
     parser.add_argument("--steps", type=int, default=0, help="timed steps (default 2000 on cuda, 200 on cpu)")
     parser.add_argument("--bed", choices=["lattice", "random"], default="lattice", help="how the bed starts")
@@ -104,13 +105,10 @@ def add_arguments(parser):
 def main(args) -> int:
     import warp as wp
 
-    from sphdem.errors import InputError
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     wp.init()
     device = args.device or default_device()
-    if device == "cuda" and not wp.is_cuda_available():
-        raise InputError("--device cuda: no CUDA device is available on this machine")
     steps = args.steps or (2000 if device == "cuda" else 200)
     settle = args.settle if args.settle is not None else (0.3 if args.bed == "lattice" else 2.5)
     sizes = [int(s) for s in args.sizes.split(",") if s]

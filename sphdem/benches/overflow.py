@@ -18,13 +18,14 @@ from sphdem.validation.cases import overflow as overflow_case
 from sphdem.validation.runs import variant
 
 from .coupled import graph_modes, time_case
+from sphdem.devices import device_arg
 
 DEFAULT = Path(overflow_case.__file__).parent / "coarse" / "overflow_coarse_permeable.toml"
 
 
 def add_arguments(parser):
     parser.add_argument("--case", default=str(DEFAULT), help="overflow case file (default: the coarse permeable one)")
-    parser.add_argument("--device", default=None, help="Warp device (default: cuda if available)")
+    parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if available)")
     parser.add_argument("--engine", default="warp_dem", help="warp_dem, liggghts or both (comma list)")
     parser.add_argument("--steps", type=int, default=100, help="timed SPH steps")
     parser.add_argument("--exchange", default=None, help="SPH steps per exchange, comma list (default: the case's)")
@@ -32,7 +33,7 @@ def add_arguments(parser):
 
 
 def main(args) -> int:
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     device = args.device or default_device()
     base = load(args.case)

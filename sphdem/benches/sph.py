@@ -18,13 +18,14 @@ from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.adapters.warp_sph.solver import SphSolver
 from sphdem.case import load
 from sphdem.timing import ms_per_call
+from sphdem.devices import device_arg
 
 CASE = Path(__file__).parent / "gpusph_dambreak3d.toml"
 SIZES = {"1M": 0.0058, "4M": 0.0034}
 
 
 def add_arguments(parser):
-    parser.add_argument("--device", default=None, help="Warp device (default: cuda if available)")
+    parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if available)")
     parser.add_argument("--sizes", default="1M,4M", help=f"comma list of {', '.join(SIZES)} or dp values in m")
     parser.add_argument("--steps", type=int, default=50, help="timed steps per configuration")
     parser.add_argument("--reach", default="2,3", help="cells per support to compare (comma list)")
@@ -64,7 +65,7 @@ def measure(case, device: str, reach: int, steps: int, graph: bool, particles) -
 
 
 def main(args) -> int:
-    from sphdem.runner import default_device
+    from sphdem.devices import default_device
 
     device = args.device or default_device()
     base = load(CASE)

@@ -217,9 +217,10 @@ ROWS = [
     row("refused-again-liggghts", LIG, ("[output]", f"[dem.liggghts]\n{SCRIPT}\n[output]"), files={"user.in": USER_IN},
         out="refused", says="user.in:6: `fix oops"),
     # ---- the command line ------------------------------------------------------------------------
-    row("device-choice", FLUID, args=["--out", "{out}", "--device", "gpu"], says="argument --device: invalid choice: 'gpu'"),
-    row("device-cuda-absent", FLUID, args=["--out", "{out}", "--device", "cuda"], says="--device cuda: no CUDA device",
+    row("device-choice", FLUID, args=["--out", "{out}", "--device", "gpu"], says="argument --device: 'gpu': not a device"),
+    row("device-cuda-absent", FLUID, args=["--out", "{out}", "--device", "cuda"], says="argument --device: 'cuda': no CUDA device",
         marks=[pytest.mark.skipif("__import__('warp').is_cuda_available()", reason="this machine has a CUDA device")]),
+    row("device-index-absent", FLUID, args=["--out", "{out}", "--device", "cuda:64"], says="argument --device: 'cuda:64': "),
     row("option-typo", FLUID, args=["--out", "{out}", "--devise", "cpu"], says="unrecognized arguments: --devise cpu"),
     row("resume-and-force", FLUID, args=["--out", "{out}", "--resume", "--force"], says="argument --force: not allowed with argument --resume"),
     row("no-case", FLUID, cmd=("run",), args=["--out", "{out}"], says="the following arguments are required: case"),
