@@ -257,6 +257,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("gpu-check"), help="folder for logs, table and JSON")
     ap.add_argument("--budget", type=float, default=3000.0, help="seconds for the whole check")
     args = ap.parse_args(argv)
+    # the commands run in their own folders: paths given relative to here are resolved now
+    args.ref = args.ref.resolve() if args.ref else None
+    args.full_case = args.full_case.resolve() if args.full_case else None
     deadline = time.time() + args.budget
     parts = [p for p in args.parts.split(",") if p]
     unknown = sorted(set(parts) - set(PARTS))
