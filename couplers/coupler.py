@@ -20,6 +20,7 @@ from sphdem.errors import CaseError
 
 from . import kernels_at_spheres as ks
 from . import kernels_coupling as kc
+from . import kernels_porosity as kp
 from .case import CouplingModel
 
 
@@ -45,7 +46,7 @@ def fluid_options(coupling, models: np.ndarray, dem: DemEngine) -> FluidOptions:
 def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, float, float, float]]:
     """Fixed plane walls of the DEM (planes and box faces) as (n, d), n . x = d, n towards the spheres.
 
-    The porosity near them counts the spheres' mirror images (see kernels_coupling.solid_with_images).
+    The porosity near them counts the spheres' mirror images (see kernels_porosity.solid_with_images).
     Moving walls and STL meshes are not mirrored, nor are walls across a periodic axis of the
     fluid: there the kernel sums already wrap round to the spheres on the far side, and images
     would count the solid near the wall twice (porosity clamped at porosity_min beside the DEM's
@@ -53,6 +54,19 @@ def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, floa
     """
     across = [k for k in range(3) if periodic[k]]
     return [(*n, d) for n, d in dem.fixed_planes() if not any(abs(n[k]) > 1e-9 for k in across)]
+
+
+#: threads that keep a GPU busy: a point's sum over the DEM cell rows around it is split over
+#: ceil(FILL_THREADS / points) threads (at most one per row), as a few thousand spheres or a small
+#: case's fluid, one thread each, would leave most of the card waiting on their loads
+FILL_THREADS = 1 << 21
+
+
+def split_for(points: int, rows: int, device) -> int:
+    """Threads per point of a sum over ``rows`` cell rows: 1 on the CPU, where more only repeat the set-up."""
+    if not device.is_cuda:
+        return 1
+    return max(1, min(rows, -(-FILL_THREADS // max(1, points))))
 
 
 class Coupler:
@@ -89,7 +103,7 @@ class Coupler:
             if fluid.periodic[k] and hi[k] - lo[k] < 2.0 * c.support * (1 - 1e-9):
                 raise CaseError("coupling.support", f"the periodic {axis} extent {hi[k] - lo[k]:g} m must be at least "
                                 f"two coupling supports ({2 * c.support:g} m)")
-        self.dgrid = make_grid(lo, hi, c.support, int(kc.DEM_REACH), fluid.periodic)
+        self.dgrid = make_grid(lo, hi, c.support, int(kp.DEM_REACH), fluid.periodic)
         self.dcells = CellList(self.dgrid, max(1, self.n_dem), self.device)
         grid = fluid.neighbours.grid
         edge = min(float(grid.cell[k]) for k in range(3))
@@ -119,6 +133,8 @@ class Coupler:
         # the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU, where one per
         # sphere leaves most of the card idle; on the CPU a thread per row only repeats its set-up
         self.split_sphere_sums((2 * self.reach + 1) ** 2 if d.is_cuda else 1)
+        rows = (2 * int(kp.DEM_REACH) + 1) ** 2  # DEM cell rows around a point
+        self.split_point_sums(split_for(n_sph, rows, d), split_for(self.n_dem, rows, d))
         rows = mirror_planes(case.dem, self.fluid.periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
@@ -132,6 +148,18 @@ class Coupler:
         self.part4 = wp.zeros((n, threads), dtype=wp.vec4, device=d)
         self.part_rho = wp.zeros((n, threads), dtype=float, device=d)
         self.part3 = wp.zeros((n, threads), dtype=wp.vec3, device=d)
+
+    def split_point_sums(self, per_particle: int, per_sphere: int) -> None:
+        """The porosity and drag-reaction sums at each fluid particle by ``per_particle`` threads, and
+        the porosity at each sphere by ``per_sphere``, each thread over every T-th DEM cell row
+        (kernels_porosity)."""
+        n, n_sph, d = max(1, self.n_dem), self.fluid.n if self.porous else 1, self.device
+        self.threads_per_particle, self.threads_per_dem = per_particle, per_sphere
+        self.part_solid = wp.zeros((n_sph, per_particle), dtype=float, device=d)
+        self.part_reaction = wp.zeros((n_sph, per_particle), dtype=wp.vec3, device=d)
+        self.part_shepard = wp.zeros((n_sph if self.smooth else 1, per_particle), dtype=wp.vec2, device=d)
+        self.part_dem_solid = wp.zeros((n, per_sphere), dtype=float, device=d)
+        self.dsolid = wp.zeros(n, dtype=float, device=d)  #: solid fraction at each sorted sphere
 
     # ---- DEM data in -----------------------------------------------------------------------------
 
@@ -174,26 +202,35 @@ class Coupler:
 
     def porosity(self) -> None:
         """eps (and 1/eps) at the fluid particles, eps at the spheres."""
-        if self.n_dem == 0:
+        if self.n_dem == 0 or not self.porous:  # no permeable sphere: no solid, eps_p stays 1
             return
-        if self.porous:
-            self._fluid_porosity()
-        wp.launch(kc.dem_porosity, dim=self.n_dem,
-                  inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.kernel, self.eps_min, self.planes,
-                          self.n_planes],
-                  outputs=[self.eps_p], device=self.device)
+        self._fluid_porosity()
+        wp.launch(kp.sphere_solid_rows, dim=(self.n_dem, self.threads_per_dem),
+                  inputs=[self.dx4, self.dcells.offsets, self.dgrid, self.kernel, self.planes, self.n_planes],
+                  outputs=[self.part_dem_solid], device=self.device)
+        wp.launch(kp.porosity_from_rows, dim=self.n_dem, inputs=[self.part_dem_solid, self.eps_min],
+                  outputs=[self.dsolid, self.eps_p], device=self.device)
+
+    def _fluid_solid(self) -> None:
+        """The solid fraction at the fluid particles' current positions, by rows into part_solid."""
+        s = self.fluid.state
+        wp.launch(kp.fluid_solid_rows, dim=(self.fluid.n, self.threads_per_particle),
+                  inputs=[s.x, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
+                          self.planes, self.n_planes],
+                  outputs=[self.part_solid], device=self.device)
 
     def _fluid_porosity(self) -> None:
         fluid = self.fluid
         s, nb = fluid.state, fluid.neighbours
-        wp.launch(kc.sph_porosity, dim=fluid.n,
-                  inputs=[s.x, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
-                          self.eps_min, self.planes, self.n_planes],
+        self._fluid_solid()
+        wp.launch(kp.porosity_from_rows, dim=fluid.n, inputs=[self.part_solid, self.eps_min],
                   outputs=[self.solid, self.eps_raw if self.smooth else s.eps], device=self.device)
         if self.smooth:
-            wp.launch(kc.smooth_porosity, dim=fluid.n,
+            wp.launch(kp.shepard_rows, dim=(fluid.n, self.threads_per_particle),
                       inputs=[s.x, s.rho, s.kind, self.eps_raw, nb.offsets, nb.grid, nb.reach, nb.kernel],
-                      outputs=[s.eps], device=self.device)
+                      outputs=[self.part_shepard], device=self.device)
+            wp.launch(kp.shepard_from_rows, dim=fluid.n, inputs=[self.part_shepard, s.kind], outputs=[s.eps],
+                      device=self.device)
         wp.launch(kc.reciprocal, dim=fluid.n, inputs=[s.eps], outputs=[s.inv_eps], device=self.device)
 
     def fluid_at_spheres(self) -> None:
@@ -215,10 +252,12 @@ class Coupler:
             return
         fluid = self.fluid
         s = fluid.state
-        wp.launch(kc.drag_reaction, dim=fluid.n,
+        wp.launch(kc.reaction_rows, dim=(fluid.n, self.threads_per_particle),
                   inputs=[s.x, s.rho, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
                           self.fd, self.norm, self.mass],
-                  outputs=[s.ext], device=self.device)
+                  outputs=[self.part_reaction], device=self.device)
+        wp.launch(kc.reaction_from_rows, dim=fluid.n, inputs=[self.part_reaction, self.mass], outputs=[s.ext],
+                  device=self.device)
 
     def open_exchange(self) -> None:
         """The forces summed over an exchange (pressure share, pinned particles') start at zero."""
@@ -251,10 +290,9 @@ class Coupler:
         fluid = self.fluid
         s, nb = fluid.state, fluid.neighbours
         if self.steps_per_exchange > 1:
-            wp.launch(kc.sph_solid, dim=fluid.n,
-                      inputs=[s.x, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
-                              self.planes, self.n_planes],
-                      outputs=[self.solid], device=self.device)
+            self._fluid_solid()
+            wp.launch(kp.solid_from_rows, dim=fluid.n, inputs=[self.part_solid], outputs=[self.solid],
+                      device=self.device)
         wp.launch(ks.pressure_rows, dim=(self.n_dem, self.threads_per_sphere),
                   inputs=[self.dx4, self.dmodel, s.x, s.kind, s.eps, self.solid, s.acc_pressure_sum, nb.offsets,
                           nb.grid, self.reach, self.kernel, self.mass, self.planes, self.n_planes],

@@ -16,7 +16,8 @@ from sphdem.adapters.neighbours.cells import Grid, cell_coord, cell_fraction, ne
 from sphdem.adapters.neighbours.wendland import KernelConstants, kernel_value_r2
 
 from .drag import drag_law
-from .kernels_coupling import PERMEABLE, mirror
+from .kernels_coupling import PERMEABLE
+from .kernels_porosity import mirror
 from .laws import drag_force
 
 wp.set_module_options({"enable_backward": False})

@@ -1,8 +1,10 @@
-"""The sphere-side sums give the same forces whether one thread or one per cell row sums them."""
+"""The coupling's sums give the same forces and porosity whether one thread or several per point
+(each over every T-th cell row, as on a GPU) sum them."""
 import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sphdem.case import loads
 from sphdem.couplers.simulation import CoupledSimulation
@@ -13,14 +15,24 @@ FLOWING = CASE.replace('max = [0.03, 0.02, 0.03]\nhydrostatic = false',
                        'max = [0.03, 0.02, 0.03]\nhydrostatic = false\nvelocity = [0.05, 0.0, 0.02]')
 
 
-def forces_after_a_step(tmp_path: Path, threads_per_sphere: int) -> tuple[np.ndarray, np.ndarray]:
-    sim = CoupledSimulation(loads(FLOWING, str(tmp_path / "c.toml")), "cpu", tmp_path / str(threads_per_sphere))
+def forces_after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1)) -> tuple[np.ndarray, np.ndarray]:
+    return after_a_step(tmp_path, threads_per_sphere, per_point)[:2]
+
+
+def after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1), text: str = FLOWING) -> tuple[np.ndarray, ...]:
+    """Drag and pressure force on the spheres (N), the fluid's porosity and drag reaction (m/s^2),
+    the spheres' porosity, after one coupled step."""
+    out = tmp_path / f"{threads_per_sphere}_{per_point[0]}_{per_point[1]}"
+    sim = CoupledSimulation(loads(text, str(tmp_path / "c.toml")), "cpu", out)
     try:
         c = sim.coupler
         c.split_sphere_sums(threads_per_sphere)
+        c.split_point_sums(*per_point)
         sim.solver.end_steps_at(math.inf)
         sim.stepper.step(0)
-        return c.fd.numpy()[: c.n_dem].copy(), c.fp.numpy()[: c.n_dem].copy()
+        s = sim.solver.state
+        return (c.fd.numpy()[: c.n_dem].copy(), c.fp.numpy()[: c.n_dem].copy(), s.eps.numpy().copy(),
+                s.ext.numpy().copy(), c.eps_p.numpy()[: c.n_dem].copy())
     finally:
         sim.close()
 
@@ -31,3 +43,16 @@ def test_row_split_matches_one_thread_per_sphere(tmp_path: Path):
     assert np.abs(fd1).max() > 0 and np.abs(fp1).max() > 0
     assert np.abs(fdr - fd1).max() <= 1e-5 * np.abs(fd1).max()
     assert np.abs(fpr - fp1).max() <= 1e-5 * np.abs(fp1).max()
+
+
+@pytest.mark.parametrize("smoothing", ["none", "shepard"])
+def test_point_sums_split_by_rows_match_one_thread_per_point(tmp_path: Path, smoothing: str):
+    text = FLOWING.replace("[coupling]\n", f'[coupling]\nporosity_smoothing = "{smoothing}"\n')
+    one = after_a_step(tmp_path, 1, (1, 1), text)
+    split = after_a_step(tmp_path, 1, (7, 25), text)  # a fluid particle's rows over 7 threads, a sphere's over 25
+    # (the pressure force after one step of a still column is round-off noise: not compared)
+    for name, a, b in zip(("drag", "fluid porosity", "drag reaction", "sphere porosity"), one[:1] + one[2:],
+                          split[:1] + split[2:]):
+        assert np.abs(a).max() > 0, name
+        assert np.abs(b - a).max() <= 1e-5 * np.abs(a).max(), name
+    assert one[2].min() < 0.9 and one[4].min() < 0.9  # the porosity is the bed's, not 1 everywhere
