@@ -17,9 +17,10 @@ the parts run in the order given:
   Molteni diffusion, walls; reach 3, sort skin 0.1 dp, CUDA graph);
 - ``dem``: ``sphdem bench dem`` at 100 k and 1 M spheres;
 - ``coupled``: ``sphdem bench coupled`` with an exchange every SPH step (N = 1), volume form, graph;
-- ``overflow``: ``sphdem bench overflow`` on the full case (both models, N = 1, graph); the case
-  files come from ``--full-case`` or are built here (``overflow.geometry --config full``) and
-  copied to ``--out`` so that a later call can carry them;
+- ``overflow``: ``sphdem bench overflow`` on the full case (both models, N = 1, graph; and each
+  variant file ``overflow_full_<label>.toml`` put beside them); the case files come from
+  ``--full-case`` or are built here (``overflow.geometry --config full``) and copied to ``--out``
+  so that a later call can carry them;
 - ``profile``: ``tools/profile_kernels.py`` (GPU time per kernel) on the steps of the parts
   given (sph, coupled, overflow: after the part ``overflow``); the logs go to ``--out``, the
   totals to the table.
@@ -166,11 +167,19 @@ def profile(c: "Checkout", timed: list[str], case_dir: Path | None, left) -> dic
     # coupled steps without a CUDA graph: a graph's replay is one activity, plain launches split it
     if "coupled" in timed:
         got.update(parse_profile(c.run("profile-coupled", [tool, "coupled", "--graph", "off"], left()), "coupled"))
-    for model in ("permeable", "impermeable") if case_dir is not None else ():
-        f = case_dir / f"overflow_full_{model}.toml"
+    for model, f in overflow_files(case_dir):
         got.update(parse_profile(c.run(f"profile-overflow-{model}", [tool, "overflow", "--case", str(f), "--graph",
                                                                      "off"], left()), f"overflow_{model}"))
     return got
+
+
+def overflow_files(case_dir: Path | None) -> list[tuple[str, Path]]:
+    """(model, file) of each overflow_full_<model>.toml in the case folder: the two models, and any
+    variant of them put beside (e.g. overflow_full_permeable_list.toml, labelled permeable_list)."""
+    if case_dir is None:
+        return []
+    files = sorted(case_dir.glob("overflow_full_*.toml"), key=lambda f: (len(f.stem), f.stem))
+    return [(f.stem[len("overflow_full_"):], f) for f in files]
 
 
 def full_case(given: Path | None, first: Checkout, work: Path, out: Path, budget: float) -> Path | None:
@@ -213,9 +222,8 @@ def check(c: Checkout, parts: list[str], ref: Path | None, case_dir: Path | None
     if "coupled" in parts:
         got.update(parse_coupled(c.run("coupled", ["-m", "sphdem", "bench", "coupled", "--steps", "40", "--exchange",
                                                    "1", "--graph", "on", "--porous-pressure", "volume"], left())))
-    if "overflow" in parts and case_dir is not None:
-        for model in ("permeable", "impermeable"):
-            f = case_dir / f"overflow_full_{model}.toml"
+    if "overflow" in parts:
+        for model, f in overflow_files(case_dir):
             got.update(parse_overflow(c.run(f"overflow-{model}", ["-m", "sphdem", "bench", "overflow", "--case", str(f),
                                                                    "--steps", "100", "--exchange", "1", "--graph",
                                                                    "on"], left()), model))
