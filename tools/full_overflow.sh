@@ -4,7 +4,8 @@
 # Env: PY (a Python with sphdem and warp; default python3), END (s, default 10), RUNS (default
 # "impermeable permeable"), TOTAL (s this script may use; a run is cut to what is left), WORK
 # (default /tmp/overflow_full), PACK (a .tar.xz to write the logs and reports to; optional),
-# CONFIG / DEV (default full / cuda; coarse / cpu checks the script itself in minutes).
+# CONFIG / DEV (default full / cuda; coarse / cpu checks the script itself in minutes), CASE_DIR
+# (a folder the geometry command wrote, e.g. on a CPU: used instead of settling the stones here).
 set -u
 t0=$(date +%s)
 PY=${PY:-python3}; CONFIG=${CONFIG:-full}; DEV=${DEV:-cuda}; END=${END:-10}; TOTAL=${TOTAL:-86400}
@@ -13,8 +14,12 @@ left() { echo $(( TOTAL - ($(date +%s) - t0) )); }
 mkdir -p "$WORK" && cd "$WORK" || exit 3
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader 2>/dev/null
 s=$(date +%s)
-$PY -m sphdem.validation.cases.overflow.geometry --config "$CONFIG" --out case --device "$DEV" --counts \
-  2>&1 | grep -v '^Module\|^ \|^Warp' | tail -8
+if [ -n "${CASE_DIR:-}" ]; then
+  rm -rf case && cp -r "$CASE_DIR" case
+else
+  $PY -m sphdem.validation.cases.overflow.geometry --config "$CONFIG" --out case --device "$DEV" --counts \
+    2>&1 | grep -v '^Module\|^ \|^Warp' | tail -8
+fi
 echo "geometry $(( $(date +%s) - s )) s"; ls case/*.toml || exit 3
 for m in $RUNS; do
   f=case/overflow_${CONFIG}_$m.toml
