@@ -6,6 +6,7 @@ with synchronised timers on a separate pass. Speed is shown here, never in timed
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 from pathlib import Path
@@ -13,6 +14,7 @@ from pathlib import Path
 import warp as wp
 
 from sphdem.adapters.fluid_solver import ParticleKind
+from sphdem.adapters.warp_sph.case import Sph
 from sphdem.adapters.warp_sph.geometry import build
 from sphdem.adapters.warp_sph.parameters import derive
 from sphdem.adapters.warp_sph.solver import SphSolver
@@ -20,23 +22,40 @@ from sphdem.case import load
 from sphdem.timing import ms_per_call
 from sphdem.devices import device_arg
 
+from .options import case_choices, comma_list, number_in, positive_float, positive_int
+
 CASE = Path(__file__).parent / "gpusph_dambreak3d.toml"
 SIZES = {"1M": 0.0058, "4M": 0.0034}
 
 
 def add_arguments(parser):
     parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if available)")
-    parser.add_argument("--sizes", default="1M,4M", help=f"comma list of {', '.join(SIZES)} or dp values in m")
-    parser.add_argument("--steps", type=int, default=50, help="timed steps per configuration")
-    parser.add_argument("--reach", default="2,3", help="cells per support to compare (comma list)")
-    parser.add_argument("--integrator", default="symplectic", help="symplectic, verlet or both (comma list)")
-    parser.add_argument("--graph", default="off,on", help="CUDA graph capture of the timed steps: off, on")
-    parser.add_argument("--sort-skin", default="0,0.1", help="[sph].sort_skin values to compare, in dp (comma list; "
+    parser.add_argument("--sizes", type=comma_list(size_arg), default="1M,4M",
+                        help=f"comma list of {', '.join(SIZES)} or dp values in m")
+    parser.add_argument("--steps", type=positive_int, default=50, help="timed steps per configuration")
+    parser.add_argument("--reach", type=comma_list(int, choices=(1, 2, 3)), default="2,3",
+                        help="cells per support to compare (comma list of 1, 2, 3)")
+    parser.add_argument("--integrator", type=comma_list(choices=case_choices(Sph, "integrator")),
+                        default="symplectic", help="symplectic, verlet or both (comma list)")
+    parser.add_argument("--graph", type=comma_list(choices=("off", "on")), default="off,on",
+                        help="CUDA graph capture of the timed steps: off, on")
+    parser.add_argument("--sort-skin", type=comma_list(number_in(0.0, 1.0, lo_open=False)), default="0,0.1",
+                        help="[sph].sort_skin values to compare, in dp (comma list; "
                         "0 = re-sort every step; > 0 re-sorts when a particle may leave the skin and at least "
                         "every sort_interval_max = 10 steps, as GPUSPH rebuilds its list)")
-    parser.add_argument("--neighbours", default="cells,list", help="[sph].neighbour_search values to compare "
+    parser.add_argument("--neighbours", type=comma_list(choices=case_choices(Sph, "neighbour_search")),
+                        default="cells,list", help="[sph].neighbour_search values to compare "
                         "(comma list of cells, list)")
 
+
+def size_arg(text: str) -> tuple[str, float]:
+    """A --sizes item: its label in the table and its spacing dp, m (a name of SIZES or a dp > 0)."""
+    if text in SIZES:
+        return text, SIZES[text]
+    try:
+        return text, positive_float(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r}: not {', '.join(SIZES)} or a dp in m > 0") from None
 
 
 def measure(case, device: str, reach: int, steps: int, graph: bool, particles) -> dict:
@@ -77,16 +96,15 @@ def main(args) -> int:
             f"{'graph':>5} "
             f"{'ms/step':>8} {'part-steps/s':>12} {'sort ms':>8} {'force ms':>9} {'other ms':>9}")
     print(head)
-    for size in args.sizes.split(","):
-        dp = SIZES.get(size) or float(size)
+    for size, dp in args.sizes:
         particles = None
-        for integ, skin, search in ((i, float(k), m) for i in args.integrator.split(",")
-                                    for k in args.sort_skin.split(",") for m in args.neighbours.split(",")):
+        for integ, skin, search in ((i, k, m) for i in args.integrator for k in args.sort_skin
+                                    for m in args.neighbours):
             case = dataclasses.replace(base, sph=dataclasses.replace(base.sph, dp=dp, integrator=integ,
                                                                      sort_skin=skin, neighbour_search=search))
             particles = particles or build(case, derive(case))
-            for reach in (int(r) for r in args.reach.split(",")):
-                for graph in (g == "on" for g in args.graph.split(",")):
+            for reach in args.reach:
+                for graph in (g == "on" for g in args.graph):
                     if graph and not dev.is_cuda:
                         continue
                     r = measure(case, device, reach, args.steps, graph, particles)
