@@ -27,19 +27,26 @@ from sphdem.timing import ms_per_call
 from .sph import CASE as SPH_CASE
 from sphdem.devices import device_arg
 
+from .options import case_choices, comma_list, positive_float, positive_int
+
+ENGINES = ("warp_dem", "liggghts")  #: the DEM engines a bench compares
+
 
 def add_arguments(parser):
     parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if available)")
-    parser.add_argument("--dp", type=float, default=0.0058, help="SPH spacing, m (5.8 mm ~ 1 M particles)")
-    parser.add_argument("--spheres", type=int, default=50_000, help="DEM spheres in the bed (about)")
-    parser.add_argument("--engine", default="warp_dem", help="warp_dem, liggghts or both (comma list)")
-    parser.add_argument("--exchange", default="1", help="SPH steps per exchange ([coupling].sph_steps_per_exchange), "
-                        "comma list")
-    parser.add_argument("--graph", default="off", help="CUDA graphs ([coupling].cuda_graph) for both the SPH step "
-                        "alone and the coupled steps: off, on, or off,on")
-    parser.add_argument("--porous-pressure", default="volume", help="[coupling].porous_pressure of the bed: volume, "
-                        "density, or both (comma list)")
-    parser.add_argument("--steps", type=int, default=20, help="timed steps")
+    parser.add_argument("--dp", type=positive_float, default=0.0058, help="SPH spacing, m (5.8 mm ~ 1 M particles)")
+    parser.add_argument("--spheres", type=positive_int, default=50_000, help="DEM spheres in the bed (about)")
+    parser.add_argument("--engine", type=comma_list(choices=ENGINES), default="warp_dem",
+                        help="warp_dem, liggghts or both (comma list)")
+    parser.add_argument("--exchange", type=comma_list(positive_int), default="1",
+                        help="SPH steps per exchange ([coupling].sph_steps_per_exchange), comma list")
+    parser.add_argument("--graph", type=comma_list(choices=("off", "on")), default="off",
+                        help="CUDA graphs ([coupling].cuda_graph) for both the SPH step alone and the coupled "
+                        "steps: off, on, or off,on")
+    parser.add_argument("--porous-pressure", type=comma_list(choices=case_choices(Coupling, "porous_pressure")),
+                        default="volume", help="[coupling].porous_pressure of the bed: volume, density, or both "
+                        "(comma list)")
+    parser.add_argument("--steps", type=positive_int, default=20, help="timed steps")
 
 
 def bed_case(dp: float, n_spheres: int, engine: str, per_exchange: int = 1, graph: bool = True,
@@ -94,9 +101,9 @@ class FluidPhasesSkipped:
         pass
 
 
-def graph_modes(arg: str, device: str) -> list[bool]:
+def graph_modes(modes: list[str], device: str) -> list[bool]:
     """The --graph list (off, on, or off,on) as flags; CUDA graphs exist on CUDA devices only."""
-    return [g == "on" for g in arg.split(",")] if wp.get_device(device).is_cuda else [False]
+    return [g == "on" for g in modes] if wp.get_device(device).is_cuda else [False]
 
 
 def time_case(case, device: str, out_dir: Path, steps: int, part_calls: int) -> dict | None:
@@ -151,10 +158,10 @@ def main(args) -> int:
           f"{'coupler':>8} {'exchange':>9} {'DEM step':>9}   (ms per SPH step)")
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
-        for engine in args.engine.split(","):
+        for engine in args.engine:
             for graph in graph_modes(args.graph, device):
                 t_alone = None
-                for per, form in ((int(p), f) for p in args.exchange.split(",") for f in args.porous_pressure.split(",")):
+                for per, form in ((p, f) for p in args.exchange for f in args.porous_pressure):
                     case = bed_case(args.dp, args.spheres, engine, per, graph, form)
                     if t_alone is None:
                         t_alone, n_sph = sph_alone(case, device, args.steps, graph)

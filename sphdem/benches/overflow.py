@@ -17,19 +17,24 @@ from sphdem.errors import CaseError
 from sphdem.validation.cases import overflow as overflow_case
 from sphdem.validation.runs import variant
 
-from .coupled import graph_modes, time_case
+from .coupled import ENGINES, graph_modes, time_case
+from .options import case_file, comma_list, positive_int
 from sphdem.devices import device_arg
 
 DEFAULT = Path(overflow_case.__file__).parent / "coarse" / "overflow_coarse_permeable.toml"
 
 
 def add_arguments(parser):
-    parser.add_argument("--case", default=str(DEFAULT), help="overflow case file (default: the coarse permeable one)")
+    parser.add_argument("--case", type=case_file, default=str(DEFAULT),
+                        help="overflow case file (default: the coarse permeable one)")
     parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if available)")
-    parser.add_argument("--engine", default="warp_dem", help="warp_dem, liggghts or both (comma list)")
-    parser.add_argument("--steps", type=int, default=100, help="timed SPH steps")
-    parser.add_argument("--exchange", default=None, help="SPH steps per exchange, comma list (default: the case's)")
-    parser.add_argument("--graph", default="off", help="CUDA graphs of the coupled steps: off, on, or off,on")
+    parser.add_argument("--engine", type=comma_list(choices=ENGINES), default="warp_dem",
+                        help="warp_dem, liggghts or both (comma list)")
+    parser.add_argument("--steps", type=positive_int, default=100, help="timed SPH steps")
+    parser.add_argument("--exchange", type=comma_list(positive_int), default=None,
+                        help="SPH steps per exchange, comma list (default: the case's)")
+    parser.add_argument("--graph", type=comma_list(choices=("off", "on")), default="off",
+                        help="CUDA graphs of the coupled steps: off, on, or off,on")
 
 
 def main(args) -> int:
@@ -40,10 +45,10 @@ def main(args) -> int:
     print(f"sphdem bench overflow: {Path(args.case).name} on {device} ({wp.get_device(device).name})")
     print(f"{'engine':>9} {'SPH':>8} {'DEM':>7} {'exch':>5} {'graph':>5} {'ms/step':>8} {'s wall / s sim':>15} "
           f"{'SPH':>7} {'coupler':>8} {'exchange':>9} {'DEM':>7}")
-    pers = [int(p) for p in args.exchange.split(",")] if args.exchange else [base.coupling.sph_steps_per_exchange]
+    pers = args.exchange or [base.coupling.sph_steps_per_exchange]
     work = Path(tempfile.mkdtemp(prefix="sphdem-bench-"))
     try:
-        for engine in args.engine.split(","):
+        for engine in args.engine:
             for per in pers:
                 for graph in graph_modes(args.graph, device):
                     try:
