@@ -15,6 +15,8 @@ import math
 import time
 from sphdem.devices import device_arg
 
+from .options import comma_list, non_negative_int, number_in, positive_float, positive_int
+
 R = 0.36
 DT = 7.5e-4  # contact time (wall) / 52
 
@@ -89,15 +91,19 @@ def measure(n: int, engine: str, device: str, steps: int, settle: float, ranks: 
 
 def add_arguments(parser):
     parser.add_argument("--device", type=device_arg, default=None, help="Warp device (default: cuda if any)")
-    parser.add_argument("--sizes", default="100000,1000000", help="Warp DEM bed sizes, comma separated")
-    parser.add_argument("--steps", type=int, default=0, help="timed steps (default 2000 on cuda, 200 on cpu)")
+    parser.add_argument("--sizes", type=comma_list(positive_int, allow_empty=True), default="100000,1000000",
+                        help="Warp DEM bed sizes, comma separated")
+    parser.add_argument("--steps", type=positive_int, default=None,
+                        help="timed steps (default 2000 on cuda, 200 on cpu)")
     parser.add_argument("--bed", choices=["lattice", "random"], default="lattice", help="how the bed starts")
-    parser.add_argument("--settle", type=float, default=None,
+    parser.add_argument("--settle", type=number_in(0.0, lo_open=False), default=None,
                         help="untimed settling before timing, s (default 0.3 lattice, 2.5 random)")
-    parser.add_argument("--liggghts-size", type=int, default=20000, help="bed size for LIGGGHTS (0 = skip)")
-    parser.add_argument("--liggghts-ranks", default="1,2", help="LIGGGHTS MPI ranks to time, comma separated")
-    parser.add_argument("--liggghts-steps", type=int, default=500, help="timed LIGGGHTS steps")
-    parser.add_argument("--liggghts-rate", type=float, default=None,
+    parser.add_argument("--liggghts-size", type=non_negative_int, default=20000,
+                        help="bed size for LIGGGHTS (0 = skip)")
+    parser.add_argument("--liggghts-ranks", type=comma_list(positive_int, allow_empty=True), default="1,2",
+                        help="LIGGGHTS MPI ranks to time, comma separated")
+    parser.add_argument("--liggghts-steps", type=positive_int, default=500, help="timed LIGGGHTS steps")
+    parser.add_argument("--liggghts-rate", type=positive_float, default=None,
                         help="LIGGGHTS 1-core particle-steps/s measured elsewhere, for the ratio column when "
                         "LIGGGHTS is not run here (docs/performance.md: 6.78e6 lattice, 3.42e6 random bed)")
 
@@ -111,14 +117,14 @@ def main(args) -> int:
     device = args.device or default_device()
     steps = args.steps or (2000 if device == "cuda" else 200)
     settle = args.settle if args.settle is not None else (0.3 if args.bed == "lattice" else 2.5)
-    sizes = [int(s) for s in args.sizes.split(",") if s]
+    sizes = args.sizes
     rows = []
     import shutil
 
     if args.liggghts_size and shutil.which("liggghts") is None:
         print("LIGGGHTS is not installed here: its rows are left out (see --liggghts-rate)")
     elif args.liggghts_size:
-        for ranks in [int(r) for r in args.liggghts_ranks.split(",") if r]:
+        for ranks in args.liggghts_ranks:
             res = measure(args.liggghts_size, "liggghts", "cpu", args.liggghts_steps, settle, ranks, args.bed)
             res["where"] = f"{ranks} core{'s' if ranks > 1 else ''}"
             rows.append(res)

@@ -24,6 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sphdem.devices import device_arg
+
+from .options import positive_int
+
 
 def lattice_case(n: int, radius: float, spacing: float, ranks: int, dt: float, name: str) -> str:
     """TOML of ~n spheres on a cubic lattice (a square base), falling onto the floor of a box."""
@@ -112,12 +116,13 @@ def settling(n: int, ranks: int, exchanges: int, steps: int, work: Path) -> dict
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000], help="particles per run")
-    parser.add_argument("--steps", type=int, nargs="+", default=[1, 10], help="DEM steps per exchange")
-    parser.add_argument("--exchanges", type=int, default=300, help="exchanges timed per row")
-    parser.add_argument("--bed", type=int, default=20_000, help="spheres of the settling bed")
-    parser.add_argument("--ranks", type=int, nargs="+", default=[1, 2], help="ranks for the settling bed")
-    parser.add_argument("--device", default="cpu", help="Warp device of the exchanged arrays (cpu, cuda)")
+    parser.add_argument("--sizes", type=positive_int, nargs="+", default=[10_000, 100_000], help="particles per run")
+    parser.add_argument("--steps", type=positive_int, nargs="+", default=[1, 10], help="DEM steps per exchange")
+    parser.add_argument("--exchanges", type=positive_int, default=300, help="exchanges timed per row")
+    parser.add_argument("--bed", type=positive_int, default=20_000, help="spheres of the settling bed")
+    parser.add_argument("--ranks", type=positive_int, nargs="+", default=[1, 2], help="ranks for the settling bed")
+    parser.add_argument("--device", type=device_arg, default="cpu",
+                        help="Warp device of the exchanged arrays (cpu, cuda)")
 
 
 def main(args) -> int:

@@ -38,8 +38,10 @@ def non_negative_int(text: str) -> int:
 
 def number_in(lo: float = 0.0, hi: float = math.inf, lo_open: bool = True) -> Callable[[str], float]:
     """A type for a finite number in (lo, hi] (``lo_open``) or [lo, hi]."""
-    bounds = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-    name = "a positive number" if (lo, hi, lo_open) == (0.0, math.inf, True) else f"a number in {bounds}"
+    if hi < math.inf:
+        name = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    else:
+        name = "a positive number" if (lo, lo_open) == (0.0, True) else f"a number {'>' if lo_open else '>='} {lo:g}"
 
     def number(text: str) -> float:
         try:
