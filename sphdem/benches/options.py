@@ -70,13 +70,11 @@ def case_choices(section: type, name: str) -> tuple[str, ...]:
     return typing.get_args(typing.get_type_hints(section)[name])
 
 
-def comma_list(convert: Callable[[str], Any] = str, choices: Iterable | None = None, positive: bool = False,
+def comma_list(convert: Callable[[str], Any] = str, choices: Iterable | None = None,
                allow_empty: bool = False) -> Callable[[str], list]:
     """A type for a comma list: each item converted by ``convert`` (int, float, str or one of the
-    types above), then checked against ``choices``; ``positive`` with int or float: each > 0.
-    Empty items are skipped; a list with none is refused unless ``allow_empty``."""
-    if positive:
-        convert = {int: positive_int, float: positive_float}[convert]
+    types above, e.g. ``positive_int``), then checked against ``choices``. Empty items are
+    skipped; a list with none is refused unless ``allow_empty``."""
     allowed = tuple(choices) if choices is not None else None
 
     def one(item: str, text: str):
