@@ -15,6 +15,7 @@ import warp as wp
 from sphdem.adapters.dem_engine import DemEngine
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, PinnedParticles
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
+from sphdem.adapters.neighbours.split import split_for
 from sphdem.adapters.neighbours.wendland import kernel_constants
 from sphdem.errors import CaseError
 
@@ -54,19 +55,6 @@ def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, floa
     """
     across = [k for k in range(3) if periodic[k]]
     return [(*n, d) for n, d in dem.fixed_planes() if not any(abs(n[k]) > 1e-9 for k in across)]
-
-
-#: threads that keep a GPU busy: a point's sum over the DEM cell rows around it is split over
-#: ceil(FILL_THREADS / points) threads (at most one per row), as a few thousand spheres or a small
-#: case's fluid, one thread each, would leave most of the card waiting on their loads
-FILL_THREADS = 1 << 21
-
-
-def split_for(points: int, rows: int, device) -> int:
-    """Threads per point of a sum over ``rows`` cell rows: 1 on the CPU, where more only repeat the set-up."""
-    if not device.is_cuda:
-        return 1
-    return max(1, min(rows, -(-FILL_THREADS // max(1, points))))
 
 
 class Coupler:
@@ -134,7 +122,7 @@ class Coupler:
         # sphere leaves most of the card idle; on the CPU a thread per row only repeats its set-up
         self.split_sphere_sums((2 * self.reach + 1) ** 2 if d.is_cuda else 1)
         rows = (2 * int(kp.DEM_REACH) + 1) ** 2  # DEM cell rows around a point
-        self.split_point_sums(split_for(n_sph, rows, d), split_for(self.n_dem, rows, d))
+        self.split_point_sums(split_for(n_sph, rows, d), 1, 1)
         rows = mirror_planes(case.dem, self.fluid.periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
@@ -149,15 +137,17 @@ class Coupler:
         self.part_rho = wp.zeros((n, threads), dtype=float, device=d)
         self.part3 = wp.zeros((n, threads), dtype=wp.vec3, device=d)
 
-    def split_point_sums(self, per_particle: int, per_sphere: int) -> None:
-        """The porosity and drag-reaction sums at each fluid particle by ``per_particle`` threads, and
-        the porosity at each sphere by ``per_sphere``, each thread over every T-th DEM cell row
-        (kernels_porosity)."""
+    def split_point_sums(self, over_spheres: int, over_fluid: int, per_sphere: int) -> None:
+        """Threads per point of the coupler's point sums, each over every T-th cell row
+        (kernels_porosity): ``over_spheres`` per fluid particle of its sums over the spheres
+        (porosity, drag reaction), ``over_fluid`` of its Shepard sum over the fluid, ``per_sphere``
+        per sphere of its porosity."""
         n, n_sph, d = max(1, self.n_dem), self.fluid.n if self.porous else 1, self.device
-        self.threads_per_particle, self.threads_per_dem = per_particle, per_sphere
-        self.part_solid = wp.zeros((n_sph, per_particle), dtype=float, device=d)
-        self.part_reaction = wp.zeros((n_sph, per_particle), dtype=wp.vec3, device=d)
-        self.part_shepard = wp.zeros((n_sph if self.smooth else 1, per_particle), dtype=wp.vec2, device=d)
+        self.threads_over_spheres, self.threads_over_fluid = over_spheres, over_fluid
+        self.threads_per_dem = per_sphere
+        self.part_solid = wp.zeros((n_sph, over_spheres), dtype=float, device=d)
+        self.part_reaction = wp.zeros((n_sph, over_spheres), dtype=wp.vec3, device=d)
+        self.part_shepard = wp.zeros((n_sph if self.smooth else 1, over_fluid), dtype=wp.vec2, device=d)
         self.part_dem_solid = wp.zeros((n, per_sphere), dtype=float, device=d)
         self.dsolid = wp.zeros(n, dtype=float, device=d)  #: solid fraction at each sorted sphere
 
@@ -214,7 +204,7 @@ class Coupler:
     def _fluid_solid(self) -> None:
         """The solid fraction at the fluid particles' current positions, by rows into part_solid."""
         s = self.fluid.state
-        wp.launch(kp.fluid_solid_rows, dim=(self.fluid.n, self.threads_per_particle),
+        wp.launch(kp.fluid_solid_rows, dim=(self.fluid.n, self.threads_over_spheres),
                   inputs=[s.x, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
                           self.planes, self.n_planes],
                   outputs=[self.part_solid], device=self.device)
@@ -226,7 +216,7 @@ class Coupler:
         wp.launch(kp.porosity_from_rows, dim=fluid.n, inputs=[self.part_solid, self.eps_min],
                   outputs=[self.solid, self.eps_raw if self.smooth else s.eps], device=self.device)
         if self.smooth:
-            wp.launch(kp.shepard_rows, dim=(fluid.n, self.threads_per_particle),
+            wp.launch(kp.shepard_rows, dim=(fluid.n, self.threads_over_fluid),
                       inputs=[s.x, s.rho, s.kind, self.eps_raw, nb.offsets, nb.grid, nb.reach, nb.kernel],
                       outputs=[self.part_shepard], device=self.device)
             wp.launch(kp.shepard_from_rows, dim=fluid.n, inputs=[self.part_shepard, s.kind], outputs=[s.eps],
@@ -252,7 +242,7 @@ class Coupler:
             return
         fluid = self.fluid
         s = fluid.state
-        wp.launch(kc.reaction_rows, dim=(fluid.n, self.threads_per_particle),
+        wp.launch(kc.reaction_rows, dim=(fluid.n, self.threads_over_spheres),
                   inputs=[s.x, s.rho, s.kind, self.dx4, self.dcells.offsets, self.dgrid, self.near, self.kernel,
                           self.fd, self.norm, self.mass],
                   outputs=[self.part_reaction], device=self.device)

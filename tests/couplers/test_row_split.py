@@ -15,14 +15,14 @@ FLOWING = CASE.replace('max = [0.03, 0.02, 0.03]\nhydrostatic = false',
                        'max = [0.03, 0.02, 0.03]\nhydrostatic = false\nvelocity = [0.05, 0.0, 0.02]')
 
 
-def forces_after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1)) -> tuple[np.ndarray, np.ndarray]:
+def forces_after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1, 1)) -> tuple[np.ndarray, np.ndarray]:
     return after_a_step(tmp_path, threads_per_sphere, per_point)[:2]
 
 
-def after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1), text: str = FLOWING) -> tuple[np.ndarray, ...]:
+def after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1, 1), text: str = FLOWING) -> tuple[np.ndarray, ...]:
     """Drag and pressure force on the spheres (N), the fluid's porosity and drag reaction (m/s^2),
     the spheres' porosity, after one coupled step."""
-    out = tmp_path / f"{threads_per_sphere}_{per_point[0]}_{per_point[1]}"
+    out = tmp_path / "_".join(str(t) for t in (threads_per_sphere, *per_point))
     sim = CoupledSimulation(loads(text, str(tmp_path / "c.toml")), "cpu", out)
     try:
         c = sim.coupler
@@ -48,8 +48,8 @@ def test_row_split_matches_one_thread_per_sphere(tmp_path: Path):
 @pytest.mark.parametrize("smoothing", ["none", "shepard"])
 def test_point_sums_split_by_rows_match_one_thread_per_point(tmp_path: Path, smoothing: str):
     text = FLOWING.replace("[coupling]\n", f'[coupling]\nporosity_smoothing = "{smoothing}"\n')
-    one = after_a_step(tmp_path, 1, (1, 1), text)
-    split = after_a_step(tmp_path, 1, (7, 25), text)  # a fluid particle's rows over 7 threads, a sphere's over 25
+    one = after_a_step(tmp_path, 1, (1, 1, 1), text)
+    split = after_a_step(tmp_path, 1, (7, 3, 25), text)  # a fluid particle's rows over 7 (3) threads, a sphere's over 25
     # (the pressure force after one step of a still column is round-off noise: not compared)
     for name, a, b in zip(("drag", "fluid porosity", "drag reaction", "sphere porosity"), one[:1] + one[2:],
                           split[:1] + split[2:]):
