@@ -15,7 +15,7 @@ import warp as wp
 from sphdem.adapters.dem_engine import DemEngine
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, PinnedParticles
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
-from sphdem.adapters.neighbours.split import split_for
+from sphdem.adapters.neighbours.split import neighbours_per_support, split_for
 from sphdem.adapters.neighbours.wendland import kernel_constants
 from sphdem.errors import CaseError
 
@@ -55,6 +55,10 @@ def mirror_planes(dem, periodic=(False, False, False)) -> list[tuple[float, floa
     """
     across = [k for k in range(3) if periodic[k]]
     return [(*n, d) for n, d in dem.fixed_planes() if not any(abs(n[k]) > 1e-9 for k in across)]
+
+
+#: threads per sphere of its porosity where its support is crowded (more only cost their set-up)
+SPHERE_THREADS = 8
 
 
 class Coupler:
@@ -121,8 +125,11 @@ class Coupler:
         # the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU, where one per
         # sphere leaves most of the card idle; on the CPU a thread per row only repeats its set-up
         self.split_sphere_sums((2 * self.reach + 1) ** 2 if d.is_cuda else 1)
+        # each point's sums over the spheres: split where its support holds many of them
+        x = self.dem.positions().numpy()[: self.n_dem]
+        crowd = neighbours_per_support(x, np.array(self.dgrid.origin), np.array(self.dgrid.cell), self.kernel.h)
         rows = (2 * int(kp.DEM_REACH) + 1) ** 2  # DEM cell rows around a point
-        self.split_point_sums(split_for(n_sph, rows, d), 1, 1)
+        self.split_point_sums(split_for(n_sph, rows, d, crowd), split_for(self.n_dem, SPHERE_THREADS, d, crowd))
         rows = mirror_planes(case.dem, self.fluid.periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)
@@ -137,17 +144,14 @@ class Coupler:
         self.part_rho = wp.zeros((n, threads), dtype=float, device=d)
         self.part3 = wp.zeros((n, threads), dtype=wp.vec3, device=d)
 
-    def split_point_sums(self, over_spheres: int, over_fluid: int, per_sphere: int) -> None:
-        """Threads per point of the coupler's point sums, each over every T-th cell row
-        (kernels_porosity): ``over_spheres`` per fluid particle of its sums over the spheres
-        (porosity, drag reaction), ``over_fluid`` of its Shepard sum over the fluid, ``per_sphere``
-        per sphere of its porosity."""
+    def split_point_sums(self, over_spheres: int, per_sphere: int) -> None:
+        """Threads per point of the coupler's sums over the spheres, each over every T-th DEM cell
+        row (kernels_porosity): ``over_spheres`` per fluid particle (porosity, drag reaction),
+        ``per_sphere`` per sphere (its porosity)."""
         n, n_sph, d = max(1, self.n_dem), self.fluid.n if self.porous else 1, self.device
-        self.threads_over_spheres, self.threads_over_fluid = over_spheres, over_fluid
-        self.threads_per_dem = per_sphere
+        self.threads_over_spheres, self.threads_per_dem = over_spheres, per_sphere
         self.part_solid = wp.zeros((n_sph, over_spheres), dtype=float, device=d)
         self.part_reaction = wp.zeros((n_sph, over_spheres), dtype=wp.vec3, device=d)
-        self.part_shepard = wp.zeros((n_sph if self.smooth else 1, over_fluid), dtype=wp.vec2, device=d)
         self.part_dem_solid = wp.zeros((n, per_sphere), dtype=float, device=d)
         self.dsolid = wp.zeros(n, dtype=float, device=d)  #: solid fraction at each sorted sphere
 
@@ -216,11 +220,9 @@ class Coupler:
         wp.launch(kp.porosity_from_rows, dim=fluid.n, inputs=[self.part_solid, self.eps_min],
                   outputs=[self.solid, self.eps_raw if self.smooth else s.eps], device=self.device)
         if self.smooth:
-            wp.launch(kp.shepard_rows, dim=(fluid.n, self.threads_over_fluid),
+            wp.launch(kp.smooth_porosity, dim=fluid.n,
                       inputs=[s.x, s.rho, s.kind, self.eps_raw, nb.offsets, nb.grid, nb.reach, nb.kernel],
-                      outputs=[self.part_shepard], device=self.device)
-            wp.launch(kp.shepard_from_rows, dim=fluid.n, inputs=[self.part_shepard, s.kind], outputs=[s.eps],
-                      device=self.device)
+                      outputs=[s.eps], device=self.device)
         wp.launch(kc.reciprocal, dim=fluid.n, inputs=[s.eps], outputs=[s.inv_eps], device=self.device)
 
     def fluid_at_spheres(self) -> None:

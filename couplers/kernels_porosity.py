@@ -1,7 +1,7 @@
 """Warp kernels of the porosity: the kernel-averaged solid fraction at the fluid particles and at
 the spheres, and its Shepard smoothing over the fluid.
 
-Each point's sum is split by cell row, as the sphere-side gathers are (kernels_at_spheres):
+The solid sums over the spheres are split by DEM cell row (:mod:`sphdem.adapters.neighbours.split`):
 thread (i, t) of T threads per point sums rows t, t + T, ... into part[i, t], and a second kernel
 adds a point's T parts in a fixed order (deterministic, no atomics). With T = 1 (the CPU) that is
 the one-thread sum, term for term. DEM arrays ``d*`` are in the coupler's cell-sorted DEM order,
@@ -112,41 +112,29 @@ def solid_from_rows(part: wp.array2d(dtype=float), solid: wp.array(dtype=float))
 
 
 @wp.kernel
-def shepard_rows(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
-                 eps_raw: wp.array(dtype=float), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
-                 k: KernelConstants, part: wp.array2d(dtype=wp.vec2)):
-    # rows t, t + T, ... of (sum_b V_b eps_b W_ab, sum_b V_b W_ab) over the fluid within the SPH
-    # support; V_b = m / rho*_b with the carried superficial density, so a bed's pores weigh as
-    # much as they hold
-    i, t = wp.tid()
-    num = float(0.0)
-    den = float(0.0)
-    if kind[i] == FLUID:
-        xa = x[i]
-        cc = cell_coord(g, xa)
-        f = cell_fraction(g, xa, cc)
-        for r in range(t, row_count(reach, 2), part.shape[1]):
-            rng = neighbour_row(g, offsets, cc, f, r, reach, 2, k.h2)
-            for b in range(rng[0], rng[1]):
-                if kind[b] == FLUID:
-                    d = separation(g, xa, x[b])
-                    w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho[b]
-                    num += w * eps_raw[b]
-                    den += w
-    part[i, t] = wp.vec2(num, den)
+def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                    eps_raw: wp.array(dtype=float), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
+                    k: KernelConstants, eps: wp.array(dtype=float)):
+    """eps_a = sum_b V_b eps_b W_ab / sum_b V_b W_ab over the fluid within the SPH support (Shepard).
 
-
-@wp.kernel
-def shepard_from_rows(part: wp.array2d(dtype=wp.vec2), kind: wp.array(dtype=wp.int32), eps: wp.array(dtype=float)):
-    """eps_a = sum_b V_b eps_b W_ab / sum_b V_b W_ab at the fluid (Shepard), 1 elsewhere."""
+    V_b = m / rho*_b with the carried superficial density, so a bed's pores weigh as much as they
+    hold. One thread per particle: its ~100 fluid neighbours are too few to share.
+    """
     i = wp.tid()
     if kind[i] != FLUID:
         eps[i] = 1.0
         return
+    xa = x[i]
+    cc = cell_coord(g, xa)
+    f = cell_fraction(g, xa, cc)
     num = float(0.0)
     den = float(0.0)
-    for t in range(part.shape[1]):
-        q = part[i, t]
-        num += q[0]
-        den += q[1]
+    for r in range(row_count(reach, 2)):
+        rng = neighbour_row(g, offsets, cc, f, r, reach, 2, k.h2)
+        for b in range(rng[0], rng[1]):
+            if kind[b] == FLUID:
+                d = separation(g, xa, x[b])
+                w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho[b]
+                num += w * eps_raw[b]
+                den += w
     eps[i] = num / den

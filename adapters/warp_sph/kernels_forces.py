@@ -107,10 +107,7 @@ _CACHE = {}
 
 
 def interaction_kernel(options: PassOptions):
-    """The interaction kernels for one set of options (built once, then cached): ``interact``, one
-    thread per particle, and ``interact_rows`` with ``interact_parts``, T threads per particle, each
-    over every T-th cell row or list entry, then the parts added in order
-    (:mod:`sphdem.adapters.neighbours.split`)."""
+    """The interaction kernel for one set of options (built once, then cached)."""
     if options not in _CACHE:
         _CACHE[options] = _build(options)
     return _CACHE[options]
@@ -322,38 +319,36 @@ def _neighbour_terms(o: PassOptions, add_pair, other):
     return add_neighbour
 
 
-def _sums_and_finish(o: PassOptions):
-    """Particle i's sums over rows (or list entries) t, t + stride, ..., and the end of its pass
-    from the sums, specialised for ``o``."""
+def _build(o: PassOptions):
     own, other = particle_terms(o)
     add_pressure, pressure_of_sums = pressure_terms(o)
     add_neighbour = _neighbour_terms(o, _pair_terms(o, add_pressure), other)
     pieces = 2 if o.periodic else 1
     rows = (2 * o.reach + 1) ** 2 * pieces
 
-    @wp.func
-    def sums(a: Own, i: int, t: int, stride: int, xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4),
-             offsets: wp.array(dtype=wp.int32), listed: wp.array(dtype=wp.int32), count: wp.array(dtype=wp.int32),
-             g: Grid, k: KernelConstants, c: SphConstants, inv_eps: wp.array(dtype=float),
-             mass: wp.array(dtype=float)):
+    @wp.kernel(module="unique", enable_backward=False)
+    def interact(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
+                 offsets: wp.array(dtype=wp.int32), listed: wp.array(dtype=wp.int32),
+                 count: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
+                 ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float),
+                 stats: wp.array(dtype=float), want_stats: int, restart: int,
+                 acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
+                 acc_pressure_sum: wp.array(dtype=wp.vec3), mass: wp.array(dtype=float)):
+        # xr = (x, y, z, rho), rho < 0 marking a particle that is not fluid; vp = (vx, vy, vz, p/rho^2)
+        i = wp.tid()
+        a = own(xr[i], vp[i], kind[i], eps, i)
         s = empty_sums()
         if wp.static(o.listed):
             n = xr.shape[0]
-            for q in range(t, count[i], stride):
+            for q in range(count[i]):
                 s = add_neighbour(s, a, i, listed[q * n + i], xr, vp, g, k, c, inv_eps, mass)
         else:
             cc = cell_coord(g, a.x)
             f = cell_fraction(g, a.x, cc)
-            for row in range(t, wp.static(rows), stride):
+            for row in range(wp.static(rows)):
                 rng = neighbour_row(g, offsets, cc, f, row, wp.static(o.reach), wp.static(pieces), k.h2)
                 for j in range(rng[0], rng[1]):
                     s = add_neighbour(s, a, i, j, xr, vp, g, k, c, inv_eps, mass)
-        return s
-
-    @wp.func
-    def finish(s: PassSums, a: Own, i: int, c: SphConstants, ext: wp.array(dtype=wp.vec3),
-               stats: wp.array(dtype=float), want_stats: int, restart: int, acc: wp.array(dtype=wp.vec3),
-               drho: wp.array(dtype=float), acc_pressure_sum: wp.array(dtype=wp.vec3)):
         acc_p = pressure_of_sums(s, a)
         acc_a = s.acc + a.eps * acc_p
         if wp.static(o.porous):
@@ -368,64 +363,4 @@ def _sums_and_finish(o: PassOptions):
         acc[i] = acc_a
         drho[i] = s.drho
 
-    return own, sums, finish
-
-
-@wp.func
-def add_sums(s: PassSums, p: PassSums):
-    """Two parts of a particle's sums together (the largest -mu of both)."""
-    t = s
-    t.acc += p.acc
-    t.acc_p += p.acc_p
-    t.drho += p.drho
-    t.mu_max = wp.max(t.mu_max, p.mu_max)
-    t.moment += p.moment
-    t.acc_unit += p.acc_unit
-    t.p_sum += p.p_sum
-    t.w_sum += p.w_sum
-    return t
-
-
-def _build(o: PassOptions):
-    own, sums, finish = _sums_and_finish(o)
-
-    @wp.kernel(module="unique", enable_backward=False)
-    def interact(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
-                 offsets: wp.array(dtype=wp.int32), listed: wp.array(dtype=wp.int32),
-                 count: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
-                 ext: wp.array(dtype=wp.vec3), eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float),
-                 stats: wp.array(dtype=float), want_stats: int, restart: int,
-                 acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
-                 acc_pressure_sum: wp.array(dtype=wp.vec3), mass: wp.array(dtype=float)):
-        # xr = (x, y, z, rho), rho < 0 marking a particle that is not fluid; vp = (vx, vy, vz, p/rho^2)
-        i = wp.tid()
-        a = own(xr[i], vp[i], kind[i], eps, i)
-        s = sums(a, i, 0, 1, xr, vp, offsets, listed, count, g, k, c, inv_eps, mass)
-        finish(s, a, i, c, ext, stats, want_stats, restart, acc, drho, acc_pressure_sum)
-
-    @wp.kernel(module="unique", enable_backward=False)
-    def interact_rows(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
-                      offsets: wp.array(dtype=wp.int32), listed: wp.array(dtype=wp.int32),
-                      count: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, c: SphConstants,
-                      eps: wp.array(dtype=float), inv_eps: wp.array(dtype=float), mass: wp.array(dtype=float),
-                      part: wp.array2d(dtype=PassSums)):
-        # part t of particle i's sums: rows (or list entries) t, t + T, ...
-        i, t = wp.tid()
-        a = own(xr[i], vp[i], kind[i], eps, i)
-        part[i, t] = sums(a, i, t, part.shape[1], xr, vp, offsets, listed, count, g, k, c, inv_eps, mass)
-
-    @wp.kernel(module="unique", enable_backward=False)
-    def interact_parts(xr: wp.array(dtype=wp.vec4), vp: wp.array(dtype=wp.vec4), kind: wp.array(dtype=wp.int32),
-                       part: wp.array2d(dtype=PassSums), c: SphConstants, ext: wp.array(dtype=wp.vec3),
-                       eps: wp.array(dtype=float), stats: wp.array(dtype=float), want_stats: int, restart: int,
-                       acc: wp.array(dtype=wp.vec3), drho: wp.array(dtype=float),
-                       acc_pressure_sum: wp.array(dtype=wp.vec3)):
-        # particle i's T parts added in order, then the end of its pass
-        i = wp.tid()
-        a = own(xr[i], vp[i], kind[i], eps, i)
-        s = empty_sums()
-        for t in range(part.shape[1]):
-            s = add_sums(s, part[i, t])
-        finish(s, a, i, c, ext, stats, want_stats, restart, acc, drho, acc_pressure_sum)
-
-    return interact, interact_rows, interact_parts
+    return interact

@@ -18,7 +18,6 @@ import warp as wp
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, FluidState, Neighbours, ParticleKind
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
 from sphdem.adapters.neighbours.neighbour_list import NeighbourList, list_capacity
-from sphdem.adapters.neighbours.split import split_for
 from sphdem.adapters.neighbours.wendland import kernel_constants
 from sphdem.errors import SimulationAborted, raise_if_device_error
 
@@ -27,7 +26,7 @@ from . import kernels_integrate as ki
 from . import kernels_mdbc as km
 from .constants import make_constants
 from .geometry import build, pinned_volumes, with_pinned
-from .kernels_forces import PassOptions, PassSums, interaction_kernel
+from .kernels_forces import PassOptions, interaction_kernel
 from .parameters import derive
 from .wall_normals import ghost_offsets
 
@@ -65,8 +64,7 @@ class SphSolver(FluidSolver):
         self.state = self._initial_state(parts)
         self._work_arrays()
         self._cell_list(reach)
-        self.kernel, self.kernel_rows, self.kernel_parts = interaction_kernel(self.pass_options())
-        self.split_pass(split_for(self.n, (2 * reach + 1) ** 2, self.device))
+        self.kernel = interaction_kernel(self.pass_options())
         self.ghost = self._ghosts(parts) if case.sph.boundary == "mdbc" else None
         self.motion = self._motion(parts.motion, remove_at)
         #: particles may leave the run (gates removed, escaped fluid removed): sorts keep them out of the cells
@@ -149,12 +147,6 @@ class SphSolver(FluidSolver):
         self.const = make_constants(self.params, sph, dom)
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
         self.neighbours = Neighbours(self.grid, self.cells.offsets, reach, self.kconst)
-
-    def split_pass(self, threads: int) -> None:
-        """Each particle's pass sums by ``threads`` threads, each over every threads-th cell row or
-        list entry (:mod:`sphdem.adapters.neighbours.split`); 1: one thread per particle."""
-        self.pass_threads = threads
-        self.pass_parts = wp.empty((self.n, threads) if threads > 1 else (1, 1), dtype=PassSums, device=self.device)
 
     def _ghosts(self, parts) -> wp.array:
         """mDBC: each boundary particle's ghost offset (ghost - x, m), by particle id."""
@@ -319,21 +311,11 @@ class SphSolver(FluidSolver):
         mass = s.mass if s.mass is not None else self.no_mass
         nl = self.neighbour_list
         listed, count = (nl.listed, nl.count) if nl is not None else (self._no_list, self._no_list)
-        if self.pass_threads == 1:
-            wp.launch(self.kernel, dim=self.n,
-                      inputs=[self.xr, self.vp, s.kind, self.cells.offsets, listed, count, self.grid, self.kconst,
-                              self.const, s.ext,
-                              s.eps, inv_eps, self.stats, int(p == 0), restart],
-                      outputs=[self.acc, self.drho, out, mass], device=self.device)
-            return
-        wp.launch(self.kernel_rows, dim=(self.n, self.pass_threads),
+        wp.launch(self.kernel, dim=self.n,
                   inputs=[self.xr, self.vp, s.kind, self.cells.offsets, listed, count, self.grid, self.kconst,
-                          self.const, s.eps, inv_eps, mass],
-                  outputs=[self.pass_parts], device=self.device)
-        wp.launch(self.kernel_parts, dim=self.n,
-                  inputs=[self.xr, self.vp, s.kind, self.pass_parts, self.const, s.ext, s.eps, self.stats,
-                          int(p == 0), restart],
-                  outputs=[self.acc, self.drho, out], device=self.device)
+                          self.const, s.ext,
+                          s.eps, inv_eps, self.stats, int(p == 0), restart],
+                  outputs=[self.acc, self.drho, out, mass], device=self.device)
 
     def wall_density(self, p: int) -> None:
         """mDBC: the boundary particles' density and pressure from their ghost points, into the packed

@@ -40,7 +40,7 @@ def test_builder_writes_valid_cases_that_differ_only_in_the_model(tiny):
     a, b = (paths[m].read_text().splitlines() for m in ("permeable", "impermeable"))
     changed = [ln for ln in difflib.unified_diff(a, b, lineterm="", n=0) if ln[:1] in "+-" and ln[:3] not in ("+++", "---")]
     kinds = {ln[1:].split("=")[0].strip() if "=" in ln else "comment" for ln in changed}
-    assert kinds <= {"groups", "name", "description", "comment"}, changed
+    assert kinds <= {"groups", "name", "description", "comment", "neighbour_search"}, changed
     assert len([ln for ln in changed if "groups" in ln]) == 2
     lines = counts(paths).splitlines()
     n_dem = build_particles(cases["permeable"].dem, "warp_dem").n

@@ -287,7 +287,7 @@ def fluid_boxes(g: Overflow, packing: Packing) -> str:
 def coupled_case(g: Overflow, packing: Packing, model: str, engine: str = "warp_dem") -> str:
     """The whole case file of one model ('permeable' or 'impermeable')."""
     g.check()
-    return (_coupled_header(g, packing, model) + _fluid_setup(g) + _water_walls_and_pump(g, packing)
+    return (_coupled_header(g, packing, model) + _fluid_setup(g, model) + _water_walls_and_pump(g, packing)
             + _gauges(g) + _run_and_coupling(g, model) + dem_section(g, packing, engine, "final", moving=True))
 
 
@@ -312,7 +312,14 @@ description = "tsunami overflow of a caisson breakwater on a rubble mound, {mode
 """
 
 
-def _fluid_setup(g: Overflow) -> str:
+#: [sph].neighbour_search of each model: the same sums either way (no sort skin), the list read
+#: faster on a GPU (docs/performance.md); the pinned particles of the impermeable stones have up to
+#: ~1,000 neighbours, a list's capacity per particle
+SEARCH = {"permeable": '"list"     # choice: a neighbour list built at each sort (about 100 neighbours)',
+          "impermeable": '"cells"    # choice: pinned particles have up to ~1,000 neighbours, too many for a list'}
+
+
+def _fluid_setup(g: Overflow, model: str) -> str:
     """The [domain], [physics] and [sph] tables."""
     lo, hi = domain(g)
     return f"""[domain]
@@ -331,6 +338,7 @@ dt = {g.sph_dt:g}              # seed 2e-4 s; coarse runs take 6e-4 s (3 DEM ste
 integrator = "{g.integrator}"
 artificial_viscosity = {g.artificial_viscosity:g}   # choice: a small alpha for the falling nappe
 density_diffusion = "fourtakas"
+neighbour_search = {SEARCH[model]}
 
 """
 
