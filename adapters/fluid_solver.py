@@ -104,6 +104,11 @@ class Neighbours:
     offsets: wp.array  #: first sorted row of each cell, int32 (cells + 1,)
     reach: int  #: cells per support
     kernel: KernelConstants  #: the Wendland kernel of the SPH support
+    #: with a neighbour list ([sph].neighbour_search = "list"): entry q of particle i at q n + i,
+    #: sorted indices of its neighbours within support + 2 skin in the cell walk's order (int32),
+    #: and their count per particle (int32 (n,)); None where the solver walks cells
+    listed: wp.array | None = None
+    count: wp.array | None = None
 
 
 class FluidSolver(abc.ABC):

@@ -219,7 +219,11 @@ class Coupler:
         self._fluid_solid()
         wp.launch(kp.porosity_from_rows, dim=fluid.n, inputs=[self.part_solid, self.eps_min],
                   outputs=[self.solid, self.eps_raw if self.smooth else s.eps], device=self.device)
-        if self.smooth:
+        if self.smooth and nb.listed is not None:
+            wp.launch(kp.smooth_porosity_listed, dim=fluid.n,
+                      inputs=[s.x, s.rho, s.kind, self.eps_raw, nb.listed, nb.count, nb.grid, nb.kernel],
+                      outputs=[s.eps], device=self.device)
+        elif self.smooth:
             wp.launch(kp.smooth_porosity, dim=fluid.n,
                       inputs=[s.x, s.rho, s.kind, self.eps_raw, nb.offsets, nb.grid, nb.reach, nb.kernel],
                       outputs=[s.eps], device=self.device)

@@ -111,14 +111,21 @@ def solid_from_rows(part: wp.array2d(dtype=float), solid: wp.array(dtype=float))
     solid[i] = s
 
 
+@wp.func
+def shepard_term(xa: wp.vec3, xb: wp.vec3, rho_b: float, eps_b: float, g: Grid, k: KernelConstants):
+    """(V_b eps_b W_ab, V_b W_ab) / m of fluid neighbour b (1/m^3 per kg/m^3): V_b = m / rho*_b
+    with the carried superficial density, so a bed's pores weigh as much as they hold."""
+    d = separation(g, xa, xb)
+    w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho_b
+    return wp.vec2(w * eps_b, w)
+
+
 @wp.kernel
 def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
                     eps_raw: wp.array(dtype=float), offsets: wp.array(dtype=wp.int32), g: Grid, reach: int,
                     k: KernelConstants, eps: wp.array(dtype=float)):
-    """eps_a = sum_b V_b eps_b W_ab / sum_b V_b W_ab over the fluid within the SPH support (Shepard).
-
-    V_b = m / rho*_b with the carried superficial density, so a bed's pores weigh as much as they
-    hold. One thread per particle: its ~100 fluid neighbours are too few to share.
+    """eps_a = sum_b V_b eps_b W_ab / sum_b V_b W_ab over the fluid within the SPH support (Shepard),
+    over the cell rows around a. One thread per particle: its ~100 fluid neighbours are too few to share.
     """
     i = wp.tid()
     if kind[i] != FLUID:
@@ -133,8 +140,29 @@ def smooth_porosity(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind
         rng = neighbour_row(g, offsets, cc, f, r, reach, 2, k.h2)
         for b in range(rng[0], rng[1]):
             if kind[b] == FLUID:
-                d = separation(g, xa, x[b])
-                w = kernel_value(k, wp.sqrt(wp.dot(d, d))) / rho[b]
-                num += w * eps_raw[b]
-                den += w
+                t = shepard_term(xa, x[b], rho[b], eps_raw[b], g, k)
+                num += t[0]
+                den += t[1]
+    eps[i] = num / den
+
+
+@wp.kernel
+def smooth_porosity_listed(x: wp.array(dtype=wp.vec3), rho: wp.array(dtype=float), kind: wp.array(dtype=wp.int32),
+                           eps_raw: wp.array(dtype=float), listed: wp.array(dtype=wp.int32),
+                           count: wp.array(dtype=wp.int32), g: Grid, k: KernelConstants, eps: wp.array(dtype=float)):
+    # the same sums over the fluid solver's neighbour list (the walk's candidates, in its order)
+    i = wp.tid()
+    if kind[i] != FLUID:
+        eps[i] = 1.0
+        return
+    n = x.shape[0]
+    xa = x[i]
+    num = float(0.0)
+    den = float(0.0)
+    for q in range(count[i]):
+        b = listed[q * n + i]
+        if kind[b] == FLUID:
+            t = shepard_term(xa, x[b], rho[b], eps_raw[b], g, k)
+            num += t[0]
+            den += t[1]
     eps[i] = num / den

@@ -11,8 +11,9 @@ def list_neighbours(x: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32
                     pieces: int, walk_h2: float, keep_r2: float, capacity: int,
                     listed: wp.array(dtype=wp.int32), count: wp.array(dtype=wp.int32),
                     longest: wp.array(dtype=wp.int32)):
-    # listed[q n + i] = the q-th neighbour of i within sqrt(keep_r2), in the order of the cell walk
-    # (interleaved so that the threads of a warp read adjacent words); count[i] = how many;
+    # listed[q n + i] = the q-th neighbour of i within sqrt(keep_r2), in the order of the cell walk,
+    # i itself included where the walk meets it (a Shepard sum counts it; the force pass skips it),
+    # interleaved so that the threads of a warp read adjacent words; count[i] = how many;
     # longest[0] = the largest count, which may exceed the capacity (then the list is incomplete)
     i = wp.tid()
     n = x.shape[0]
@@ -24,7 +25,7 @@ def list_neighbours(x: wp.array(dtype=wp.vec3), offsets: wp.array(dtype=wp.int32
         rng = neighbour_row(g, offsets, c, f, r, reach, pieces, walk_h2)
         for j in range(rng[0], rng[1]):
             d = separation(g, xa, x[j])
-            if j != i and wp.dot(d, d) < keep_r2:
+            if wp.dot(d, d) < keep_r2:
                 if q < capacity:
                     listed[q * n + i] = j
                 q += 1

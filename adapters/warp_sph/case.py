@@ -101,8 +101,9 @@ class Sph:
         "cells", doc="how a force pass finds its neighbours: cells = walking the trimmed cell rows around each "
         "particle; list = a list built at each sort of the neighbours within support + 2 sort_skin, one index "
         "read per neighbour (neighbour_capacity 4-byte entries per particle)")
-    neighbour_capacity: int = key(0, doc="list: entries per particle; 0 = the lattice count within support + "
-                                  "2 sort_skin times 1.6; a particle with more stops the run", check=non_negative)
+    neighbour_capacity: int = key(0, doc="list: entries per particle (itself included); 0 = the lattice count "
+                                  "within support + 2 sort_skin times 1.6; a particle with more stops the run",
+                                  check=non_negative)
 
     def validate(self, path):
         lo_hi = self.density_bounds

@@ -146,7 +146,9 @@ class SphSolver(FluidSolver):
         self.kconst = kernel_constants(self.params.support)
         self.const = make_constants(self.params, sph, dom)
         self.periodic_i = wp.vec3i(*[int(b) for b in self.periodic])
-        self.neighbours = Neighbours(self.grid, self.cells.offsets, reach, self.kconst)
+        nl = self.neighbour_list
+        self.neighbours = Neighbours(self.grid, self.cells.offsets, reach, self.kconst,
+                                     nl.listed if nl is not None else None, nl.count if nl is not None else None)
 
     def _ghosts(self, parts) -> wp.array:
         """mDBC: each boundary particle's ghost offset (ghost - x, m), by particle id."""
