@@ -2,7 +2,7 @@
 
     python tools/profile_kernels.py sph [--dp 0.0034] [--reach 2] [--sort-skin 0.1] [--neighbours list]
     python tools/profile_kernels.py coupled [--dp 0.0058] [--graph off]
-    python tools/profile_kernels.py overflow --case CASE.toml [--graph off] [--split 8,25]
+    python tools/profile_kernels.py overflow --case CASE.toml [--graph off] [--split 25,8]
 
 Prints, per kernel or copy, the GPU time per step (ms), launches per step and share, sorted by
 time, plus the sum and the wall time of the same steps. A development tool: the figures that
@@ -69,7 +69,7 @@ def main() -> int:
                     help="coupled, overflow: [coupling].cuda_graph (a graph's replay is one activity, so off splits "
                          "it into its kernels)")
     ap.add_argument("--split", default=None, help="coupled, overflow: threads per fluid particle and per sphere of "
-                    "the coupler's point sums, e.g. 8,25 (default: the coupler's choice)")
+                    "the coupler's sums over the spheres, e.g. 25,8 (default: the coupler's choice)")
     a = ap.parse_args()
     from sphdem.adapters.warp_sph.solver import SphSolver
     from sphdem.benches.sph import CASE
@@ -101,8 +101,8 @@ def main() -> int:
                 if a.split:
                     sim.coupler.split_point_sums(*(int(t) for t in a.split.split(",")))
                 c = sim.coupler
-                print(f"threads per point: fluid {c.threads_per_particle}, spheres {c.threads_per_dem}, "
-                      f"per sphere over the fluid {c.threads_per_sphere}")
+                print(f"threads per point: fluid over the spheres {c.threads_over_spheres}, sphere over the "
+                      f"spheres {c.threads_per_dem}, sphere over the fluid {c.threads_per_sphere}")
                 sim.solver.end_steps_at(math.inf)
                 intervals = max(1, a.steps // a.exchange)  # whole exchange intervals, per SPH step below
                 res, wall = profile(sim.stepper.interval, intervals, a.device)

@@ -3,8 +3,9 @@
     python tools/split_sweep.py overflow --case CASE.toml --configs "default 1,1 25,8"
     python tools/split_sweep.py coupled --configs "default 1,1 2,2"
 
-A config ``S,D`` splits the coupler's sums per fluid particle over the spheres (porosity, drag
-reaction) into S threads and each sphere's porosity into D (:mod:`sphdem.adapters.neighbours.split`);
+A config ``S,D[,F]`` splits the coupler's sums per fluid particle over the spheres (porosity, drag
+reaction) into S threads, each sphere's porosity into D and, given, each sphere's sums over the
+fluid (fluid averages, pressure share) into F (:mod:`sphdem.adapters.neighbours.split`);
 ``default`` keeps what the coupler chooses. One simulation per case, re-split between
 configurations, plain launches (no CUDA graph, so the kernels are timed apart). Prints one table:
 config, wall and GPU ms per step, and the GPU ms of the pass and of the split sums. A development
@@ -27,7 +28,7 @@ from profile_kernels import profile  # noqa: E402
 
 SUMS = {"pass": ("interact",), "solid": ("fluid_solid_rows", "porosity_from_rows"),
         "reaction": ("reaction_rows", "reaction_from_rows"), "shepard": ("smooth_porosity",),
-        "dem_solid": ("sphere_solid_rows",)}
+        "dem_solid": ("sphere_solid_rows",), "fluid_rows": ("fluid_rows",), "pressure_rows": ("pressure_rows",)}
 
 
 def simulation(a, work: Path):
@@ -58,13 +59,15 @@ def main() -> int:
     work = Path(tempfile.mkdtemp(prefix="sphdem-sweep-"))
     sim = simulation(a, work)
     c = sim.coupler
-    default = (c.threads_over_spheres, c.threads_per_dem)
+    default = (c.threads_over_spheres, c.threads_per_dem, c.threads_per_sphere)
     label = a.case and Path(a.case).stem or a.what
-    print(f"{label}: {sim.solver.n} SPH + {sim.dem.n} DEM, default split {default[0]},{default[1]}")
+    print(f"{label}: {sim.solver.n} SPH + {sim.dem.n} DEM, default split {','.join(map(str, default))}")
     print(f"{'config':>14} {'wall':>7} {'GPU':>7} " + " ".join(f"{k:>9}" for k in SUMS))
     try:
         for config in a.configs.split():
-            c.split_point_sums(*(default if config == "default" else (int(t) for t in config.split(","))))
+            split = default if config == "default" else [int(t) for t in config.split(",")]
+            c.split_point_sums(*split[:2])
+            c.split_sphere_sums(split[2] if len(split) > 2 else default[2])
             results, wall = profile(sim.stepper.interval, a.steps, a.device)
             total = defaultdict(float)
             for r in results:
