@@ -15,7 +15,7 @@ import warp as wp
 from sphdem.adapters.dem_engine import DemEngine
 from sphdem.adapters.fluid_solver import FluidOptions, FluidSolver, PinnedParticles
 from sphdem.adapters.neighbours.cell_list import CellList, make_grid
-from sphdem.adapters.neighbours.split import neighbours_per_support, split_for
+from sphdem.adapters.neighbours.split import neighbours_per_support, split_for, threads_per_sphere
 from sphdem.adapters.neighbours.wendland import kernel_constants
 from sphdem.errors import CaseError
 
@@ -122,9 +122,9 @@ class Coupler:
         self.force = wp.zeros(n, dtype=wp.vec3, device=d)  #: total fluid force, id order, N
         self.solid = wp.zeros(n_sph if self.porous else 1, dtype=float, device=d)  #: kernel-averaged solid
         self.eps_raw = wp.ones(n_sph if self.smooth else 1, dtype=float, device=d)  #: before smoothing
-        # the sphere-side gathers (kernels_at_spheres): a thread per cell row on a GPU, where one per
-        # sphere leaves most of the card idle; on the CPU a thread per row only repeats its set-up
-        self.split_sphere_sums((2 * self.reach + 1) ** 2 if d.is_cuda else 1)
+        # the sphere-side gathers over the fluid (kernels_at_spheres): a few threads per sphere where
+        # the spheres are too few to keep a GPU busy
+        self.split_sphere_sums(threads_per_sphere(self.n_dem, (2 * self.reach + 1) ** 2, d))
         # each point's sums over the spheres: split where its support holds many of them
         x = self.dem.positions().numpy()[: self.n_dem]
         crowd = neighbours_per_support(x, np.array(self.dgrid.origin), np.array(self.dgrid.cell), self.kernel.h)

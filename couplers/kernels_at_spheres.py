@@ -1,13 +1,12 @@
 """Warp kernels of the gathers at the DEM spheres: fluid averages and drag, the pressure share.
 
-There are far fewer spheres than fluid particles (47 k against 1 M in ``bench coupled``), and
-each sphere sums over tens to thousands of fluid particles: one thread per sphere would leave
-most of a GPU idle, each thread waiting on its own chain of loads. So each sum is split by
-cell row: thread (p, t) of T threads per sphere sums rows t, t + T, ... of the SPH cell rows
-around sphere p (:func:`neighbour_row`) into part[p, t], and a second kernel adds a sphere's T
-parts in a fixed order (deterministic, no atomics). T is one per row on a GPU and 1 on the CPU, where
-a thread per row would only repeat the per-sphere set-up. SPH arrays are in the solver's
-sorted order, sphere arrays in the coupler's.
+There are far fewer spheres than fluid particles (47 k against 1 M in ``bench coupled``, 19 k
+against 82 k in the overflow case), and each sphere sums over tens of fluid particles. Where the
+spheres are too few to keep a GPU busy each sum is split by cell row: thread (p, t) of T threads
+per sphere sums rows t, t + T, ... of the SPH cell rows around sphere p (:func:`neighbour_row`)
+into part[p, t], and a second kernel adds a sphere's T parts in a fixed order (deterministic, no
+atomics); T from :func:`sphdem.adapters.neighbours.split.threads_per_sphere`, 1 on the CPU.
+SPH arrays are in the solver's sorted order, sphere arrays in the coupler's.
 """
 import warp as wp
 

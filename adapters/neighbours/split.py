@@ -17,6 +17,9 @@ import numpy as np
 FILL_THREADS = 1 << 21
 #: neighbours per support from which a point's sum is split
 CROWDED = 128
+#: threads that the spheres' sums over the fluid keep busy (about this many / spheres per sphere):
+#: each sphere has tens of fluid neighbours, so only few spheres gain from sharing them
+SPHERE_SUM_THREADS = 70_000
 
 
 def split_for(points: int, most: int, device, neighbours: float) -> int:
@@ -35,3 +38,10 @@ def neighbours_per_support(x: np.ndarray, lo, cell, support: float) -> float:
     keys = np.floor((x - np.asarray(lo, dtype=np.float64)) / cell).astype(np.int64)
     per_cell = len(x) / len(np.unique(keys, axis=0))
     return per_cell * (4.0 / 3.0 * np.pi * support ** 3) / float(np.prod(cell))
+
+
+def threads_per_sphere(spheres: int, most: int, device) -> int:
+    """Threads per sphere (at most ``most``) of its sums over the fluid around it on ``device``."""
+    if not device.is_cuda:
+        return 1
+    return max(1, min(most, round(SPHERE_SUM_THREADS / max(1, spheres))))

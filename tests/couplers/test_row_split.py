@@ -39,7 +39,7 @@ def after_a_step(tmp_path: Path, threads_per_sphere: int, per_point=(1, 1), text
 
 def test_row_split_matches_one_thread_per_sphere(tmp_path: Path):
     fd1, fp1 = forces_after_a_step(tmp_path, 1)
-    fdr, fpr = forces_after_a_step(tmp_path, 25)  # as on a GPU: a thread per cell row
+    fdr, fpr = forces_after_a_step(tmp_path, 25)  # a thread per cell row, as for a few spheres on a GPU
     assert np.abs(fd1).max() > 0 and np.abs(fp1).max() > 0
     assert np.abs(fdr - fd1).max() <= 1e-5 * np.abs(fd1).max()
     assert np.abs(fpr - fp1).max() <= 1e-5 * np.abs(fp1).max()
@@ -61,7 +61,7 @@ def test_point_sums_split_by_rows_match_one_thread_per_point(tmp_path: Path, smo
 def test_the_split_follows_the_neighbours_per_support():
     from types import SimpleNamespace
 
-    from sphdem.adapters.neighbours.split import CROWDED, neighbours_per_support, split_for
+    from sphdem.adapters.neighbours.split import CROWDED, neighbours_per_support, split_for, threads_per_sphere
 
     a, h = 0.1, 0.25  # a lattice of spacing a: (4/3) pi h^3 / a^3 = 65.4 points per support
     g = np.arange(0.0, 3.0, a) + a / 2
@@ -72,3 +72,6 @@ def test_the_split_follows_the_neighbours_per_support():
     assert split_for(80_000, 25, gpu, 700.0) == 25 and split_for(20_000, 8, gpu, 700.0) == 8
     assert split_for(1_000_000, 25, gpu, 700.0) == 3  # many points fill the card with fewer threads each
     assert split_for(80_000, 25, cpu, 700.0) == 1 and CROWDED > 65.4
+    # a sphere's sums over its tens of fluid neighbours: shared only where the spheres are few
+    assert threads_per_sphere(47_000, 25, gpu) == 1 and threads_per_sphere(19_500, 25, gpu) == 4
+    assert threads_per_sphere(1_000, 25, gpu) == 25 and threads_per_sphere(1_000, 25, cpu) == 1
