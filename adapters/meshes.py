@@ -30,8 +30,8 @@ import numpy as np
 from sphdem.errors import CaseError
 
 
-class _EndingBinaryFile(io.BufferedReader):
-    """A binary file whose ``readline`` raises EOFError at the end instead of returning b""."""
+class _EndingReadline:
+    """A file whose ``readline`` raises EOFError at the end instead of returning an empty line."""
 
     def readline(self, size=-1):
         line = super().readline(size)
@@ -40,14 +40,12 @@ class _EndingBinaryFile(io.BufferedReader):
         return line
 
 
-class _EndingTextFile(io.TextIOWrapper):
-    """A text file whose ``readline`` raises EOFError at the end instead of returning ""."""
+class _EndingBinaryFile(_EndingReadline, io.BufferedReader):
+    """A binary file that ends with EOFError (see :class:`_EndingReadline`)."""
 
-    def readline(self, size=-1):
-        line = super().readline(size)
-        if not line:
-            raise EOFError("the file ends early")
-        return line
+
+class _EndingTextFile(_EndingReadline, io.TextIOWrapper):
+    """A text file that ends with EOFError (see :class:`_EndingReadline`)."""
 
 
 def _read_ply(path: str) -> meshio.Mesh:
