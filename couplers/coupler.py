@@ -128,8 +128,8 @@ class Coupler:
         # each point's sums over the spheres: split where its support holds many of them
         x = self.dem.positions().numpy()[: self.n_dem]
         crowd = neighbours_per_support(x, np.array(self.dgrid.origin), np.array(self.dgrid.cell), self.kernel.h)
-        rows = (2 * int(kp.DEM_REACH) + 1) ** 2  # DEM cell rows around a point
-        self.split_point_sums(split_for(n_sph, rows, d, crowd), split_for(self.n_dem, SPHERE_THREADS, d, crowd))
+        dem_rows = (2 * int(kp.DEM_REACH) + 1) ** 2  # DEM cell rows around a point
+        self.split_point_sums(split_for(n_sph, dem_rows, d, crowd), split_for(self.n_dem, SPHERE_THREADS, d, crowd))
         rows = mirror_planes(case.dem, self.fluid.periodic)
         self.n_planes = len(rows)
         self.planes = wp.array(np.array(rows or [(0.0, 0.0, 1.0, 0.0)], dtype=np.float32), dtype=wp.vec4, device=d)

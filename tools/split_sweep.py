@@ -73,8 +73,7 @@ def main() -> int:
             for r in results:
                 total[r.name] += r.elapsed / a.steps
             gpu = sum(total.values())
-            part = {k: sum(t for n, t in total.items() if any(f" {m}_" in n or f"_{m}" in n or f" {m}" in n
-                                                                  for m in names)) for k, names in SUMS.items()}
+            part = {k: sum(t for n, t in total.items() if any(m in n for m in names)) for k, names in SUMS.items()}
             print(f"{config:>14} {wall:>7.3f} {gpu:>7.3f} " + " ".join(f"{part[k]:>9.4f}" for k in SUMS), flush=True)
     finally:
         sim.close()
